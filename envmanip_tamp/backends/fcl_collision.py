@@ -1,0 +1,526 @@
+"""Fast collision queries with FCL: footprints on the floor (2-D) and the robot in 3-D.
+
+`FclCollisionWorld` keeps two broadphase managers (``DynamicAABBTreeCollisionManager``):
+
+- **2-D layer**: every fixed and movable object as a prism of its footprint (box or cylinder),
+  all `PRISM_HEIGHT` high, plus walls just outside ``scene.bounds``. The robot's walking
+  footprint (and an object's footprint at a trial pose) is a prism of the same height, so a 3-D
+  overlap of prisms is exactly a 2-D overlap of footprints. A footprint leaving the bounds
+  collides with `BOUNDS`.
+- **3-D layer**: every scene object's collision parts. With a `PinocchioRobot`, the robot's
+  links are the URDF's ``<collision>`` primitives (box, cylinder, sphere) placed by forward
+  kinematics. The floor is not an obstacle; a robot link reaching below z = -`FLOOR_PENETRATION`
+  collides with `FLOOR` instead, so feet standing on the floor are fine.
+
+A pair is in collision when it penetrates by more than ``tolerance`` (m): the probing shape
+(the robot's footprint or links, an object's footprint at a trial pose) is shrunk by
+``tolerance`` on every side, so that touching, as scene validation allows, is not a collision.
+Clearances and distances use the exact shapes. Names in answers are scene object names,
+`BOUNDS` and `FLOOR`; ``ignore`` arguments treat the named objects as absent for one query.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Collection, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import fcl
+import numpy as np
+import pinocchio as pin
+
+from envmanip_tamp.backends import BOUNDS, FLOOR
+from envmanip_tamp.errors import InputError
+from envmanip_tamp.world.scene import Scene
+from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D, Primitive, Shape
+
+if TYPE_CHECKING:
+    from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+
+TOLERANCE = 1e-3
+"""Default penetration (m) a pair may have without being a collision."""
+FLOOR_PENETRATION = 0.005
+"""How far (m) a robot link may reach below the floor without being a collision."""
+PRISM_HEIGHT = 1.0
+"""Height (m) of the footprint prisms of the 2-D layer."""
+WALL_THICKNESS = 1.0
+"""Thickness (m) of the 2-D walls outside ``scene.bounds``."""
+_MIN_SIZE = 1e-4  # m: the smallest extent a shrunk probe keeps
+
+
+@dataclass(frozen=True, slots=True)
+class LinkGeometry:
+    """One ``<collision>`` primitive of a URDF link.
+
+    kind: ``box`` (size: full extents x, y, z), ``cylinder`` (size: radius, length along z)
+    or ``sphere`` (size: radius); m. xyz (m) and rpy (rad, URDF fixed-axis roll-pitch-yaw):
+    the primitive's frame in the link frame.
+    """
+
+    link: str
+    kind: str
+    size: tuple[float, ...]
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def rotation(self) -> np.ndarray:
+        """The 3x3 rotation of the primitive's frame in the link frame."""
+        return _rpy_matrix(*self.rpy)
+
+    def geometry(self, shrink: float = 0.0) -> fcl.CollisionGeometry:
+        """A new FCL geometry of the primitive, every surface moved ``shrink`` (m) inwards."""
+        if self.kind == "box":
+            return fcl.Box(*(max(s - 2 * shrink, _MIN_SIZE) for s in self.size))
+        if self.kind == "cylinder":
+            return fcl.Cylinder(max(self.size[0] - shrink, _MIN_SIZE), max(self.size[1] - 2 * shrink, _MIN_SIZE))
+        return fcl.Sphere(max(self.size[0] - shrink, _MIN_SIZE))
+
+    def lowest_z(self, rotation: np.ndarray, translation: np.ndarray) -> float:
+        """The lowest world z (m) of the primitive placed by ``rotation`` and ``translation``."""
+        if self.kind == "box":
+            return float(translation[2] - 0.5 * np.abs(rotation[2]) @ np.asarray(self.size))
+        if self.kind == "cylinder":
+            cz = abs(float(rotation[2, 2]))
+            return float(translation[2] - cz * self.size[1] / 2 - self.size[0] * math.sqrt(max(0.0, 1 - cz * cz)))
+        return float(translation[2] - self.size[0])
+
+
+def _rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def _yaw_matrix(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _quaternion_matrix(q: Sequence[float]) -> np.ndarray:
+    """Rotation of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in q)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def _floats(text: str | None, count: int, default: float = 0.0) -> tuple[float, ...]:
+    if text is None:
+        return (default,) * count
+    values = tuple(float(v) for v in text.split())
+    if len(values) != count:
+        raise ValueError(f"expected {count} numbers, found {text!r}")
+    return values
+
+
+def read_urdf_collisions(path: Path) -> tuple[LinkGeometry, ...]:
+    """The ``<collision>`` primitives of every link of the URDF at ``path``, in file order.
+
+    Raises:
+        InputError: unreadable XML, or a collision geometry other than box, cylinder, sphere.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise InputError.at(path, f"cannot read the URDF: {exc}") from exc
+    parts = []
+    for link in root.findall("link"):
+        name = link.get("name", "")
+        for collision in link.findall("collision"):
+            origin = collision.find("origin")
+            shape = next(iter(collision.find("geometry") or ()), None)
+            try:
+                xyz = _floats(None if origin is None else origin.get("xyz"), 3)
+                rpy = _floats(None if origin is None else origin.get("rpy"), 3)
+                if shape is not None and shape.tag == "box":
+                    size = _floats(shape.get("size"), 3)
+                elif shape is not None and shape.tag == "cylinder":
+                    size = (float(shape.get("radius", "nan")), float(shape.get("length", "nan")))
+                elif shape is not None and shape.tag == "sphere":
+                    size = (float(shape.get("radius", "nan")),)
+                else:
+                    what = "no geometry" if shape is None else f"<{shape.tag}>"
+                    raise InputError.at(path, f"link {name!r}: unsupported collision geometry {what}",
+                                        expected="box, cylinder or sphere")
+            except ValueError as exc:
+                raise InputError.at(path, f"link {name!r}: bad collision element: {exc}") from exc
+            if not all(math.isfinite(v) and v > 0 for v in size):
+                raise InputError.at(path, f"link {name!r}: bad <{shape.tag}> dimensions {size}",
+                                    expected="positive numbers")
+            parts.append(LinkGeometry(name, shape.tag, size, xyz, rpy))  # type: ignore[arg-type]
+    return tuple(parts)
+
+
+def _prism_geometry(shape: Shape, shrink: float = 0.0) -> fcl.CollisionGeometry:
+    if isinstance(shape, Box):
+        return fcl.Box(max(shape.size[0] - 2 * shrink, _MIN_SIZE), max(shape.size[1] - 2 * shrink, _MIN_SIZE),
+                       PRISM_HEIGHT)
+    return fcl.Cylinder(max(shape.radius - shrink, _MIN_SIZE), PRISM_HEIGHT)
+
+
+def _solid_geometry(shape: Shape) -> fcl.CollisionGeometry:
+    if isinstance(shape, Box):
+        return fcl.Box(*shape.size)
+    return fcl.Cylinder(shape.radius, shape.height)
+
+
+def _floor_transform(pose: Pose2D) -> fcl.Transform:
+    return fcl.Transform(_yaw_matrix(pose.yaw), np.array([pose.x, pose.y, PRISM_HEIGHT / 2.0]))
+
+
+def _primitive_frame(part: Primitive) -> tuple[np.ndarray, np.ndarray]:
+    return _yaw_matrix(part.yaw), np.asarray(part.position, dtype=float)
+
+
+class FclCollisionWorld:
+    """A scene's collision geometry in FCL (see the module docstring).
+
+    Args:
+        scene: the validated scene; movable objects start where it says.
+        robot: the robot model for the 3-D robot queries (`robot_collisions`,
+            `robot_object_distance`); without it only footprint and object queries work.
+        tolerance: penetration (m) a pair may have without being a collision.
+    """
+
+    def __init__(self, scene: Scene, robot: PinocchioRobot | None = None, *,
+                 tolerance: float = TOLERANCE):
+        self.scene = scene
+        self.tolerance = float(tolerance)
+        self._collide_request = fcl.CollisionRequest()
+        self._distance_request = fcl.DistanceRequest(enable_signed_distance=True)
+        self._names: dict[int, str] = {}  # id(geometry) -> object name, both layers
+        self._shapes: dict[str, Shape] = {}  # object -> footprint envelope
+        self._flat: dict[str, fcl.CollisionObject] = {}
+        self._solid: dict[str, list[fcl.CollisionObject]] = {}
+        self._parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}  # movable parts, object frame
+        self._poses: dict[str, Pose2D] = {}
+        self._movables = frozenset(obj.name for obj in scene.movable)
+        self._absent: set[str] = set()
+        walls = self._walls()
+        for f in scene.fixed:
+            self._shapes[f.name] = f.shape
+            self._flat[f.name] = self._register(f.name, _prism_geometry(f.shape), _floor_transform(f.pose))
+            p = f.primitive()
+            self._solid[f.name] = [self._register(f.name, _solid_geometry(p.shape), fcl.Transform(
+                _yaw_matrix(p.yaw), np.asarray(p.position, dtype=float)))]
+        for obj in scene.movable:
+            self._shapes[obj.name] = obj.type.shape
+            self._flat[obj.name] = self._register(obj.name, _prism_geometry(obj.type.shape),
+                                                  _floor_transform(obj.pose))
+            self._parts[obj.name] = [_primitive_frame(p) for p in obj.type.parts]
+            self._solid[obj.name] = [self._register(obj.name, _solid_geometry(p.shape))
+                                     for p in obj.type.parts]
+            self._poses[obj.name] = obj.pose
+            self._place_solid(obj.name, _yaw_matrix(obj.pose.yaw), np.array([obj.pose.x, obj.pose.y, 0.0]))
+        self._flat_manager = fcl.DynamicAABBTreeCollisionManager()
+        self._flat_manager.registerObjects([*walls, *self._flat.values()])
+        self._flat_manager.setup()
+        self._solid_manager = fcl.DynamicAABBTreeCollisionManager()
+        self._solid_manager.registerObjects([o for objs in self._solid.values() for o in objs])
+        self._solid_manager.setup()
+        length, width = scene.robot.footprint
+        footprint = Box((length, width, PRISM_HEIGHT))
+        self._robot_probe = fcl.CollisionObject(_prism_geometry(footprint, self.tolerance))
+        self._robot_probe_exact = fcl.CollisionObject(_prism_geometry(footprint))
+        self._object_probes = {obj.name: fcl.CollisionObject(_prism_geometry(obj.type.shape, self.tolerance))
+                               for obj in scene.movable}
+        self._object_probes_exact = {obj.name: fcl.CollisionObject(_prism_geometry(obj.type.shape))
+                                     for obj in scene.movable}
+        self._robot = robot
+        if robot is not None:
+            self._build_robot(robot)
+
+    # --- construction ----------------------------------------------------------------------
+
+    def _register(self, name: str, geometry: fcl.CollisionGeometry,
+                  transform: fcl.Transform | None = None) -> fcl.CollisionObject:
+        self._names[id(geometry)] = name
+        return fcl.CollisionObject(geometry, transform or fcl.Transform())
+
+    def _walls(self) -> list[fcl.CollisionObject]:
+        (xmin, ymin), (xmax, ymax) = self.scene.bounds
+        cx, cy, lx, ly, t = (xmin + xmax) / 2, (ymin + ymax) / 2, xmax - xmin, ymax - ymin, WALL_THICKNESS
+        walls = (
+            (Box((t, ly + 2 * t, 1.0)), Pose2D(xmin - t / 2, cy)),
+            (Box((t, ly + 2 * t, 1.0)), Pose2D(xmax + t / 2, cy)),
+            (Box((lx + 2 * t, t, 1.0)), Pose2D(cx, ymin - t / 2)),
+            (Box((lx + 2 * t, t, 1.0)), Pose2D(cx, ymax + t / 2)),
+        )
+        return [self._register(BOUNDS, _prism_geometry(shape), _floor_transform(pose)) for shape, pose in walls]
+
+    def _build_robot(self, robot: PinocchioRobot) -> None:
+        model = robot.model
+        parts = read_urdf_collisions(robot.description.urdf_path)
+        joints, locals_ = [], []
+        for part in parts:
+            if not model.existFrame(part.link, pin.BODY):
+                raise InputError.at(robot.description.urdf_path, f"pinocchio has no frame for link {part.link!r}")
+            frame = model.frames[model.getFrameId(part.link, pin.BODY)]
+            joints.append(frame.parentJoint)
+            locals_.append(frame.placement.homogeneous @ _homogeneous(part.rotation(), np.asarray(part.xyz)))
+        self._link_parts = parts
+        self._joints = sorted(set(joints))
+        self._part_rows = np.array([self._joints.index(j) for j in joints], dtype=int)
+        local = np.array(locals_)
+        self._local_rotation, self._local_translation = local[:, :3, :3], local[:, :3, 3]
+        kind = np.array([p.kind for p in parts])
+        self._box_half = np.array([np.asarray(p.size) / 2 if p.kind == "box" else np.zeros(3) for p in parts])
+        self._radius = np.array([p.size[0] if p.kind != "box" else 0.0 for p in parts])
+        self._half_length = np.array([p.size[1] / 2 if p.kind == "cylinder" else 0.0 for p in parts])
+        self._is_cylinder, self._is_sphere = kind == "cylinder", kind == "sphere"
+        self._part_links = {}
+        self._robot_parts = []
+        for part in parts:
+            geometry = part.geometry(self.tolerance)
+            self._part_links[id(geometry)] = part.link
+            self._robot_parts.append(fcl.CollisionObject(geometry))
+        self._robot_parts_exact = [fcl.CollisionObject(part.geometry()) for part in parts]
+        self._robot_manager = fcl.DynamicAABBTreeCollisionManager()
+        self._robot_manager.registerObjects(self._robot_parts)
+        self._robot_manager.setup()
+
+    # --- the movable objects ----------------------------------------------------------------
+
+    def _movable(self, name: str) -> None:
+        if name not in self._movables:
+            raise KeyError(f"no movable object {name!r} in scene {self.scene.name!r}")
+
+    def _place_solid(self, name: str, rotation: np.ndarray, translation: np.ndarray) -> None:
+        for obj, (r, t) in zip(self._solid[name], self._parts[name]):
+            obj.setTransform(fcl.Transform(rotation @ r, rotation @ t + translation))
+
+    def set_object_pose(self, name: str, pose: Pose2D) -> None:
+        """Stand the movable object ``name`` on the floor at ``pose`` (m, rad), in both layers."""
+        self._movable(name)
+        self._place(name, pose, _yaw_matrix(pose.yaw), np.array([pose.x, pose.y, 0.0]))
+
+    def set_object_transform(self, name: str, position: Sequence[float], quaternion: Sequence[float]) -> None:
+        """Place the object frame of ``name`` anywhere (a lifted object): position (m) and unit
+        quaternion (x, y, z, w). Its footprint follows the projection on the floor."""
+        self._movable(name)
+        rotation = _quaternion_matrix(quaternion)
+        pose = Pose2D(float(position[0]), float(position[1]), math.atan2(rotation[1, 0], rotation[0, 0]))
+        self._place(name, pose, rotation, np.asarray(position, dtype=float))
+
+    def _place(self, name: str, pose: Pose2D, rotation: np.ndarray, translation: np.ndarray) -> None:
+        self._poses[name] = pose
+        self._flat[name].setTransform(_floor_transform(pose))
+        self._place_solid(name, rotation, translation)
+        if name not in self._absent:
+            self._flat_manager.update(self._flat[name])
+            self._solid_manager.update(self._solid[name])
+
+    def object_pose(self, name: str) -> Pose2D:
+        """Where (m, rad) the movable ``name`` stands, or the floor projection of a lifted one."""
+        self._movable(name)
+        return self._poses[name]
+
+    def remove_object(self, name: str) -> None:
+        """Take a fixed or movable object out of every query until `restore_object`."""
+        if name not in self._flat:
+            raise KeyError(f"no object {name!r} in scene {self.scene.name!r}")
+        if name in self._absent:
+            return
+        self._absent.add(name)
+        self._flat_manager.unregisterObject(self._flat[name])
+        for obj in self._solid[name]:
+            self._solid_manager.unregisterObject(obj)
+
+    def restore_object(self, name: str) -> None:
+        """Put an object taken out by `remove_object` back where it now stands."""
+        if name not in self._absent:
+            return
+        self._absent.discard(name)
+        self._flat_manager.registerObject(self._flat[name])
+        self._flat_manager.setup()
+        self._solid_manager.registerObjects(self._solid[name])
+        self._solid_manager.setup()
+
+    @contextlib.contextmanager
+    def without(self, names: Collection[str]) -> Iterator["FclCollisionWorld"]:
+        """Treat the objects ``names`` as absent inside the block."""
+        removed = [n for n in names if n not in self._absent]
+        for name in removed:
+            self.remove_object(name)
+        try:
+            yield self
+        finally:
+            for name in removed:
+                self.restore_object(name)
+
+    @property
+    def absent(self) -> frozenset[str]:
+        """Objects currently taken out by `remove_object`."""
+        return frozenset(self._absent)
+
+    # --- 2-D queries ------------------------------------------------------------------------
+
+    def _hits(self, manager: fcl.DynamicAABBTreeCollisionManager, probe: fcl.CollisionObject,
+              skip: Collection[str], first: bool) -> set[str]:
+        names, request, hits = self._names, self._collide_request, set()
+
+        def callback(o1: fcl.CollisionObject, o2: fcl.CollisionObject, _: object) -> bool:
+            result = fcl.CollisionResult()
+            if not fcl.collide(o1, o2, request, result):
+                return False
+            contact = result.contacts[0]
+            name = names.get(id(contact.o1)) or names.get(id(contact.o2))
+            if name is None or name in skip:
+                return False
+            hits.add(name)
+            return first
+
+        manager.collide(probe, None, callback)
+        return hits
+
+    def _clearance(self, probe: fcl.CollisionObject, skip: Collection[str]) -> float:
+        names, request = self._names, self._distance_request
+        best = [math.inf]
+
+        def callback(o1: fcl.CollisionObject, o2: fcl.CollisionObject, _: object) -> tuple[bool, float]:
+            result = fcl.DistanceResult()
+            d = fcl.distance(o1, o2, request, result)
+            name = names.get(id(result.o1)) or names.get(id(result.o2))
+            if name is not None and name not in skip and d < best[0]:
+                best[0] = d
+            return False, best[0]
+
+        self._flat_manager.distance(probe, None, callback)
+        return best[0]
+
+    def footprint_collisions(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> list[str]:
+        """Sorted names of the footprints the robot's walking footprint at ``pose`` overlaps,
+        with `BOUNDS` when it leaves the bounds."""
+        self._robot_probe.setTransform(_floor_transform(pose))
+        return sorted(self._hits(self._flat_manager, self._robot_probe, ignore, first=False))
+
+    def footprint_collides(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> bool:
+        """Whether the robot's walking footprint at ``pose`` (m, rad) overlaps a fixed or
+        movable object's footprint (by more than ``tolerance``) or leaves the bounds."""
+        self._robot_probe.setTransform(_floor_transform(pose))
+        return bool(self._hits(self._flat_manager, self._robot_probe, ignore, first=True))
+
+    def footprint_clearance(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> float:
+        """Distance (m) from the robot's walking footprint at ``pose`` to the nearest footprint
+        or bound; negative (a penetration depth) or 0 when they overlap."""
+        self._robot_probe_exact.setTransform(_floor_transform(pose))
+        return self._clearance(self._robot_probe_exact, ignore)
+
+    def object_footprint_collisions(self, name: str, pose: Pose2D, *,
+                                    ignore: Collection[str] = ()) -> list[str]:
+        """Sorted names of what the movable ``name`` would overlap standing at ``pose`` (the
+        object is not moved; it never collides with itself)."""
+        self._movable(name)
+        probe = self._object_probes[name]
+        probe.setTransform(_floor_transform(pose))
+        return sorted(self._hits(self._flat_manager, probe, {*ignore, name}, first=False))
+
+    def object_footprint_collides(self, name: str, pose: Pose2D, *, ignore: Collection[str] = ()) -> bool:
+        """Whether the movable ``name`` standing at ``pose`` (m, rad) would overlap a fixed or
+        other movable footprint or leave the bounds (the object is not moved)."""
+        self._movable(name)
+        probe = self._object_probes[name]
+        probe.setTransform(_floor_transform(pose))
+        return bool(self._hits(self._flat_manager, probe, {*ignore, name}, first=True))
+
+    def object_footprint_clearance(self, name: str, pose: Pose2D, *, ignore: Collection[str] = ()) -> float:
+        """Distance (m) from the footprint of movable ``name`` at ``pose`` to the nearest other
+        footprint or bound; negative or 0 when overlapping."""
+        self._movable(name)
+        probe = self._object_probes_exact[name]
+        probe.setTransform(_floor_transform(pose))
+        return self._clearance(probe, {*ignore, name})
+
+    # --- 3-D queries ------------------------------------------------------------------------
+
+    def _require_robot(self) -> PinocchioRobot:
+        if self._robot is None:
+            raise ValueError("this FclCollisionWorld was built without a robot model")
+        return self._robot
+
+    def _part_transforms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations (N, 3, 3) and translations (N, 3) of the robot's collision
+        primitives at configuration ``q``."""
+        robot = self._require_robot()
+        pin.forwardKinematics(robot.model, robot.data, np.asarray(q, dtype=float))
+        placements = robot.data.oMi
+        frames = np.array([placements[j].homogeneous for j in self._joints])[self._part_rows]
+        rotation = frames[:, :3, :3] @ self._local_rotation
+        translation = np.einsum("nij,nj->ni", frames[:, :3, :3], self._local_translation) + frames[:, :3, 3]
+        return rotation, translation
+
+    def _lowest_z(self, rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+        """The lowest world z (m) of each robot primitive (see `LinkGeometry.lowest_z`)."""
+        vertical = np.abs(rotation[:, 2, :])
+        cz = vertical[:, 2]
+        cylinder = cz * self._half_length + self._radius * np.sqrt(np.clip(1.0 - cz * cz, 0.0, None))
+        return (translation[:, 2] - np.sum(vertical * self._box_half, axis=1)
+                - np.where(self._is_cylinder, cylinder, 0.0) - np.where(self._is_sphere, self._radius, 0.0))
+
+    def robot_link_collisions(self, q: np.ndarray, *, ignore: Collection[str] = ()) -> list[tuple[str, str]]:
+        """Sorted (robot link, object name) pairs in collision at configuration ``q`` (pinocchio
+        layout: base position, quaternion x y z w, joints), with (link, `FLOOR`) for links
+        below z = -`FLOOR_PENETRATION`."""
+        rotation, translation = self._part_transforms(q)
+        pairs: set[tuple[str, str]] = set()
+        if FLOOR not in ignore:
+            low = np.flatnonzero(self._lowest_z(rotation, translation) < -FLOOR_PENETRATION)
+            pairs.update((self._link_parts[i].link, FLOOR) for i in low)
+        for obj, r, t in zip(self._robot_parts, rotation, translation):
+            obj.setTransform(fcl.Transform(r, t))
+        self._robot_manager.update()
+        names, links, request = self._names, self._part_links, self._collide_request
+
+        def callback(o1: fcl.CollisionObject, o2: fcl.CollisionObject, _: object) -> bool:
+            result = fcl.CollisionResult()
+            if fcl.collide(o1, o2, request, result):
+                contact = result.contacts[0]
+                a, b = id(contact.o1), id(contact.o2)
+                name, link = (names.get(a), links.get(b)) if a in names else (names.get(b), links.get(a))
+                if name is not None and link is not None and name not in ignore:
+                    pairs.add((link, name))
+            return False
+
+        self._solid_manager.collide(self._robot_manager, None, callback)
+        return sorted(pairs)
+
+    def robot_lowest_z(self, q: np.ndarray) -> float:
+        """Height (m) of the robot's lowest point at configuration ``q`` (0 for soles on the floor)."""
+        return float(np.min(self._lowest_z(*self._part_transforms(q))))
+
+    def robot_collisions(self, q: np.ndarray, *, ignore: Collection[str] = ()) -> list[str]:
+        """Sorted names of the scene objects the robot at configuration ``q`` collides with,
+        and `FLOOR` when a link reaches below z = -`FLOOR_PENETRATION`."""
+        return sorted({name for _, name in self.robot_link_collisions(q, ignore=ignore)})
+
+    def robot_object_distance(self, q: np.ndarray, name: str) -> float:
+        """Smallest distance (m) between the robot at ``q`` and the object ``name`` (fixed or
+        movable, exact shapes); negative (the deepest penetration found) when they overlap."""
+        if name not in self._solid:
+            raise KeyError(f"no object {name!r} in scene {self.scene.name!r}")
+        request = self._distance_request
+        best = math.inf
+        for obj, r, t in zip(self._robot_parts_exact, *self._part_transforms(q)):
+            obj.setTransform(fcl.Transform(r, t))
+            for part in self._solid[name]:
+                best = min(best, fcl.distance(obj, part, request, fcl.DistanceResult()))
+        return best
+
+
+def _homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = rotation
+    m[:3, 3] = translation
+    return m

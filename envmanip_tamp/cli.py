@@ -1,0 +1,129 @@
+"""The ``envmanip`` command line: the only place that prints or exits.
+
+Each subcommand is a function ``(args) -> exit status`` registered in `COMMANDS`.
+Bad input (an `InputError`) prints one ``error: FILE[:LINE]: ...`` line per problem
+on stderr and exits 2, with nothing written; ``--debug`` shows tracebacks instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from envmanip_tamp import __version__
+from envmanip_tamp.errors import EnvmanipError, InputError
+from envmanip_tamp.resources import shipped_root
+
+EXIT_OK = 0
+EXIT_NO_PLAN = 1
+EXIT_BAD_INPUT = 2
+
+log = logging.getLogger("envmanip_tamp")
+
+
+def _default_domain() -> Path:
+    return shipped_root() / "domains" / "envmanip.pddl"
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from envmanip_tamp.world.inputs import load_inputs
+
+    inputs = load_inputs(Path(args.domain), Path(args.scene))
+    print(inputs.summary())
+    return EXIT_OK
+
+
+RENDER_VIEWS = ("top", "3d")
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from envmanip_tamp.plan.io import read_plan
+    from envmanip_tamp.plan.render import render_3d, render_top_down
+    from envmanip_tamp.world.inputs import load_inputs
+
+    out = Path(args.output)
+    if out.suffix.lower() != ".png":
+        raise InputError.at(out, "output must be a PNG file", field="-o", expected="a path ending in .png")
+    if not out.parent.is_dir():
+        raise InputError.at(out, "output folder does not exist", field="-o", expected="an existing folder")
+    inputs = load_inputs(Path(args.domain), Path(args.scene))
+    plan = read_plan(Path(args.plan)) if args.plan else None
+    if plan is not None and plan.scene != inputs.scene.name:
+        raise InputError.at(
+            args.plan, f"plan is for scene '{plan.scene}'", field="scene", expected=f"'{inputs.scene.name}'"
+        )
+    if args.view == "3d":
+        render_3d(inputs.scene, out, plan=plan)
+    else:
+        render_top_down(inputs.scene, out, plan=plan)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "check": _cmd_check,
+    "render": _cmd_render,
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="envmanip",
+        description="Environment manipulation planning for humanoid robots (Okada et al., IROS 2004).",
+    )
+    parser.add_argument("--version", action="version", version=f"envmanip-tamp {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    verbosity = parser.add_mutually_exclusive_group()
+    verbosity.add_argument("-q", "--quiet", action="store_true", help="only errors")
+    verbosity.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    check = sub.add_parser("check", help="parse and validate a domain and a scene")
+    check.add_argument("domain", metavar="DOMAIN", help="PDDL domain file (domains/envmanip.pddl)")
+    check.add_argument("scene", metavar="SCENE", help="scene YAML file")
+
+    render = sub.add_parser("render", help="draw a scene (and a plan) to a PNG")
+    render.add_argument("scene", metavar="SCENE", help="scene YAML file")
+    render.add_argument("--plan", metavar="PLAN.json", help="a plan to draw over the scene")
+    render.add_argument("-o", "--output", metavar="OUT.png", required=True, help="the PNG to write")
+    render.add_argument("--view", choices=RENDER_VIEWS, default="top",
+                        help="top: top-down map (default); 3d: PyBullet camera view with the robot")
+    render.add_argument("--domain", metavar="DOMAIN", default=None,
+                        help="domain declaring the scene's object types (default: the shipped one)")
+
+    for p in (check, render):
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    return parser
+
+
+def _configure_logging(args: argparse.Namespace) -> None:
+    level = logging.ERROR if args.quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s: %(name)s: %(message)s", stream=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "domain", "unset") is None:
+        args.domain = str(_default_domain())
+    _configure_logging(args)
+    try:
+        return COMMANDS[args.command](args)
+    except InputError as exc:
+        if args.debug:
+            raise
+        for problem in exc.problems:
+            print(f"error: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except EnvmanipError as exc:
+        if args.debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,517 @@
+"""The plan file (contract section 3): writing it byte-stably and reading it back validated.
+
+Writing is deterministic: keys in the contract's order, every float rounded to
+`DECIMALS` decimals and printed by Python's shortest round-trip ``repr`` (``-0.0``
+printed as ``0.0``), two-space indentation with lists of numbers kept on one line.
+So the same plan gives the same bytes, apart from the timing in ``metrics``.
+
+Reading checks the structure the contract promises (format, status, fields of every
+step, waypoints ``[x, y, theta]`` of finite numbers, joint vectors as long as
+``joint_names``, ``displaced`` agreeing with the displace steps, object paths running
+from ``from`` to ``to``) and reports every problem as ``FILE[:LINE]: field: what
+(expected ...)``. Whether the plan is *feasible* in a scene (collisions, balance,
+continuity of the base path, the goal reached) is the validator's business.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from envmanip_tamp.atomic import write_atomic
+from envmanip_tamp.errors import InputError, Problem
+from envmanip_tamp.plan.model import (
+    PLAN_FORMAT,
+    STATUSES,
+    DisplaceStep,
+    GraspStep,
+    Metrics,
+    Plan,
+    ReleaseStep,
+    Step,
+    WalkStep,
+)
+from envmanip_tamp.world.shapes import wrap_angle
+from envmanip_tamp.world.yamlio import NAME_PATTERN, FieldReader, describe
+
+DECIMALS = 6
+"""Floats are written rounded to this many decimals (1 um, 1 urad)."""
+ENDPOINT_TOLERANCE = 1e-6
+"""How far (m, rad) an ``object_path`` may start from ``from`` or end from ``to``."""
+WAYPOINT = "[x, y, theta] of 3 finite numbers"
+PLAN_KEYS = (
+    "format",
+    "status",
+    "reason",
+    "scene",
+    "domain",
+    "strategy",
+    "cost",
+    "seed",
+    "displaced",
+    "metrics",
+    "joint_names",
+    "steps",
+)
+"""The plan file's keys, in the order they are written."""
+
+# --- writing --------------------------------------------------------------------
+
+
+def _number(value: float) -> float:
+    rounded = round(float(value), DECIMALS)
+    return 0.0 if rounded == 0.0 else rounded
+
+
+def _points(points: tuple[tuple[float, ...], ...]) -> list[list[float]]:
+    return [[_number(v) for v in p] for p in points]
+
+
+def _step_to_dict(step: Step) -> dict[str, Any]:
+    out: dict[str, Any] = {"action": step.action, "pddl": step.pddl}
+    if isinstance(step, WalkStep):
+        out["path"] = _points(step.path)
+    elif isinstance(step, GraspStep):
+        out["object"] = step.object
+        out["stance"] = [_number(v) for v in step.stance]
+        out["trajectory"] = _points(step.trajectory)
+    elif isinstance(step, DisplaceStep):
+        out["object"] = step.object
+        out["from"] = [_number(v) for v in step.from_pose]
+        out["to"] = [_number(v) for v in step.to_pose]
+        out["path"] = _points(step.path)
+        out["object_path"] = _points(step.object_path)
+        out["trajectory"] = _points(step.trajectory)
+    elif isinstance(step, ReleaseStep):
+        out["object"] = step.object
+        out["trajectory"] = _points(step.trajectory)
+    else:  # pragma: no cover - Plan only holds the step types above
+        raise TypeError(f"not a plan step: {type(step).__name__}")
+    return out
+
+
+def _optional_number(value: float | None) -> float | None:
+    return None if value is None else _number(value)
+
+
+def plan_to_dict(plan: Plan) -> dict[str, Any]:
+    """The plan as JSON-ready values, keys in the contract's order, floats rounded.
+
+    A plan that is not solved has no ``steps`` key.
+    """
+    m = plan.metrics
+    out: dict[str, Any] = {
+        "format": plan.format,
+        "status": plan.status,
+        "reason": plan.reason,
+        "scene": plan.scene,
+        "domain": plan.domain,
+        "strategy": plan.strategy,
+        "cost": plan.cost,
+        "seed": plan.seed,
+        "displaced": list(plan.displaced),
+        "metrics": {
+            "cost": _optional_number(m.cost),
+            "walk_distance": _optional_number(m.walk_distance),
+            "workload": _optional_number(m.workload),
+            "planning_time_s": _number(m.planning_time_s),
+            "sampler_calls": dict(m.sampler_calls),
+        },
+        "joint_names": list(plan.joint_names),
+    }
+    if plan.solved:
+        out["steps"] = [_step_to_dict(s) for s in plan.steps]
+    return out
+
+
+def _is_scalar(value: Any) -> bool:
+    return value is None or isinstance(value, (str, int, float, bool))
+
+
+def _emit(value: Any, depth: int) -> str:
+    pad = "  " * (depth + 1)
+    end = "  " * depth
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{pad}{json.dumps(str(k))}: {_emit(v, depth + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + end + "}"
+    if isinstance(value, list):
+        if all(_is_scalar(v) for v in value):
+            return "[" + ", ".join(_emit(v, depth + 1) for v in value) + "]"
+        return "[\n" + ",\n".join(pad + _emit(v, depth + 1) for v in value) + "\n" + end + "]"
+    if isinstance(value, float):
+        return repr(value)
+    return json.dumps(value, allow_nan=False)
+
+
+def plan_to_json(plan: Plan) -> str:
+    """The plan file's text (ends with a newline); the same plan gives the same text."""
+    return _emit(plan_to_dict(plan), 0) + "\n"
+
+
+def write_plan(plan: Plan, path: Path | str) -> None:
+    """Write the plan file atomically (a reader never sees half a plan)."""
+    write_atomic(Path(path), plan_to_json(plan))
+
+
+# --- reading --------------------------------------------------------------------
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _numbers(
+    r: FieldReader, key: str, value: Any, length: int | None, expected: str
+) -> tuple[float, ...] | None:
+    """A list of finite numbers (of ``length`` if given), or None after a problem."""
+    if not isinstance(value, list):
+        r.add(key, f"not a list: {describe(value)}", expected)
+        return None
+    if length is not None and len(value) != length:
+        r.add(key, f"wrong length {len(value)}", expected)
+        return None
+    for v in value:
+        if not _is_number(v):
+            r.add(key, f"not a number: {describe(v)}", expected)
+            return None
+        if not math.isfinite(float(v)):
+            r.add(key, f"non-finite number {v}", expected)
+            return None
+    return tuple(float(v) for v in value)
+
+
+def _list(r: FieldReader, key: str, expected: str) -> list | None:
+    if key not in r.data:
+        r.add(None, f"missing field '{key}'", expected)
+        return None
+    value = r.data[key]
+    if not isinstance(value, list):
+        r.add(key, f"not a list: {describe(value)}", expected)
+        return None
+    return value
+
+
+def _waypoint(r: FieldReader, key: str) -> tuple[float, float, float] | None:
+    if key not in r.data:
+        r.add(None, f"missing field '{key}'", WAYPOINT)
+        return None
+    return _numbers(r, key, r.data[key], 3, WAYPOINT)  # type: ignore[return-value]
+
+
+def _path(r: FieldReader, key: str) -> tuple[tuple[float, float, float], ...] | None:
+    items = _list(r, key, f"a list of waypoints {WAYPOINT}")
+    if items is None:
+        return None
+    if not items:
+        r.add(key, "empty path", f"at least one waypoint {WAYPOINT}")
+        return None
+    out = []
+    for j, item in enumerate(items):
+        point = _numbers(r, f"{key}[{j}]", item, 3, WAYPOINT)
+        if point is None:
+            return None  # the first bad waypoint is reported; the rest would repeat it
+        out.append(point)
+    return tuple(out)  # type: ignore[return-value]
+
+
+def _trajectory(r: FieldReader, key: str, n_joints: int | None) -> tuple[tuple[float, ...], ...] | None:
+    vector = (
+        f"a joint vector of {n_joints} finite numbers, one per joint name"
+        if n_joints is not None
+        else "a joint vector of finite numbers"
+    )
+    items = _list(r, key, f"a list of joint vectors, each {vector}")
+    if items is None:
+        return None
+    out = []
+    for j, item in enumerate(items):
+        q = _numbers(r, f"{key}[{j}]", item, n_joints, vector)
+        if q is None:
+            return None
+        out.append(q)
+    return tuple(out)
+
+
+def _name(r: FieldReader, key: str) -> str | None:
+    return r.string(key, pattern=NAME_PATTERN)
+
+
+def _label(r: FieldReader, key: str) -> str | None:
+    """A non-empty string."""
+    value = r.string(key)
+    if value is not None and not value.strip():
+        r.add(key, "empty string", "a non-empty string")
+        return None
+    return value
+
+
+def _close(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
+    return (
+        abs(a[0] - b[0]) <= ENDPOINT_TOLERANCE
+        and abs(a[1] - b[1]) <= ENDPOINT_TOLERANCE
+        and abs(wrap_angle(a[2] - b[2])) <= ENDPOINT_TOLERANCE
+    )
+
+
+def _read_walk(r: FieldReader, n_joints: int | None) -> Step | None:
+    r.check_keys((), ["action", "pddl", "path"])
+    pddl, path = _label(r, "pddl"), _path(r, "path")
+    if pddl is None or path is None:
+        return None
+    return WalkStep(pddl, path)
+
+
+def _read_grasp(r: FieldReader, n_joints: int | None) -> Step | None:
+    r.check_keys((), ["action", "pddl", "object", "stance", "trajectory"])
+    pddl, obj = _label(r, "pddl"), _name(r, "object")
+    stance, trajectory = _waypoint(r, "stance"), _trajectory(r, "trajectory", n_joints)
+    if None in (pddl, obj, stance, trajectory):
+        return None
+    return GraspStep(pddl, obj, stance, trajectory)  # type: ignore[arg-type]
+
+
+def _read_displace(r: FieldReader, n_joints: int | None) -> Step | None:
+    r.check_keys((), ["action", "pddl", "object", "from", "to", "path", "object_path", "trajectory"])
+    pddl, obj = _label(r, "pddl"), _name(r, "object")
+    start, end = _waypoint(r, "from"), _waypoint(r, "to")
+    path, object_path = _path(r, "path"), _path(r, "object_path")
+    trajectory = _trajectory(r, "trajectory", n_joints)
+    if object_path is not None and start is not None and not _close(object_path[0], start):
+        r.add(
+            "object_path",
+            f"begins at {list(object_path[0])}, not at 'from' {list(start)}",
+            "an object path from 'from' to 'to'",
+        )
+    if object_path is not None and end is not None and not _close(object_path[-1], end):
+        r.add(
+            "object_path",
+            f"ends at {list(object_path[-1])}, not at 'to' {list(end)}",
+            "an object path from 'from' to 'to'",
+        )
+    if None in (pddl, obj, start, end, path, object_path, trajectory):
+        return None
+    return DisplaceStep(pddl, obj, start, end, path, object_path, trajectory)  # type: ignore[arg-type]
+
+
+def _read_release(r: FieldReader, n_joints: int | None) -> Step | None:
+    r.check_keys((), ["action", "pddl", "object", "trajectory"])
+    pddl, obj = _label(r, "pddl"), _name(r, "object")
+    trajectory = _trajectory(r, "trajectory", n_joints)
+    if None in (pddl, obj, trajectory):
+        return None
+    return ReleaseStep(pddl, obj, trajectory)  # type: ignore[arg-type]
+
+
+_STEP_READERS: Mapping[str, Callable[[FieldReader, int | None], Step | None]] = {
+    WalkStep.action: _read_walk,
+    GraspStep.action: _read_grasp,
+    DisplaceStep.action: _read_displace,
+    ReleaseStep.action: _read_release,
+}
+
+
+def _read_steps(reader: FieldReader, n_joints: int | None) -> list[Step] | None:
+    items = _list(reader, "steps", "a list of steps")
+    if items is None:
+        return None
+    steps: list[Step] = []
+    ok = True
+    for i, item in enumerate(items):
+        r = reader.child("steps", item, i)
+        action = r.string("action", choices=tuple(_STEP_READERS)) if isinstance(item, dict) else None
+        if action is None:
+            ok = False
+            continue
+        r.prefix = f"steps[{i}] ({action})"
+        step = _STEP_READERS[action](r, n_joints)
+        if step is None:
+            ok = False
+        else:
+            steps.append(step)
+    return steps if ok else None
+
+
+def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
+    data = reader.mapping("metrics")
+    if data is None:
+        return None
+    r = reader.child("metrics", data)
+    r.check_keys((), ["cost", "walk_distance", "workload", "planning_time_s", "sampler_calls"])
+    values: dict[str, float | None] = {}
+    ok = True
+    for key in ("cost", "walk_distance", "workload"):
+        if r.data.get(key, 0.0) is None:
+            if solved:
+                r.add(key, "null in a solved plan", "a finite number >= 0")
+                ok = False
+            values[key] = None
+            continue
+        values[key] = r.number(key, minimum=0.0)
+        ok = ok and values[key] is not None
+    time = r.number("planning_time_s", minimum=0.0)
+    calls_data = r.mapping("sampler_calls")
+    calls: dict[str, int] = {}
+    if calls_data is not None:
+        for name, count in calls_data.items():
+            if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+                r.add(f"sampler_calls.{name}", f"not a count: {describe(count)}", "an integer >= 0")
+                ok = False
+            else:
+                calls[str(name)] = count
+    if not ok or time is None or calls_data is None:
+        return None
+    return Metrics(
+        cost=values["cost"],
+        walk_distance=values["walk_distance"],
+        workload=values["workload"],
+        planning_time_s=time,
+        sampler_calls=calls,
+    )
+
+
+def _read_strings(reader: FieldReader, key: str, *, names: bool, unique: bool) -> tuple[str, ...] | None:
+    expected = "a list of names" if names else "a list of non-empty strings"
+    items = _list(reader, key, expected)
+    if items is None:
+        return None
+    for j, item in enumerate(items):
+        bad = not isinstance(item, str) or not item or (names and not NAME_PATTERN.match(item))
+        if bad:
+            reader.add(f"{key}[{j}]", f"invalid entry {describe(item)}", expected)
+            return None
+    if unique and len(set(items)) != len(items):
+        dupes = sorted({s for s in items if items.count(s) > 1})
+        reader.add(key, f"duplicate entries {dupes}", "unique entries")
+        return None
+    return tuple(items)
+
+
+def _parse_json(text: str, source: str) -> Any:
+    duplicates: list[str] = []
+
+    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, value in items:
+            if key in out:
+                duplicates.append(key)
+            out[key] = value
+        return out
+
+    try:
+        data = json.loads(text, object_pairs_hook=pairs)
+    except json.JSONDecodeError as exc:
+        raise InputError.at(
+            source,
+            f"JSON syntax error: {exc.msg} (column {exc.colno})",
+            line=exc.lineno,
+            expected="a JSON plan file",
+        ) from None
+    if duplicates:
+        raise InputError(
+            [
+                Problem(source, f"duplicate key '{k}'", expected="each key once per object")
+                for k in sorted(set(duplicates))
+            ]
+        )
+    return data
+
+
+def plan_from_json(text: str, source: str | Path = "<plan>") -> Plan:
+    """Parse and validate a plan file's text; ``source`` names it in messages.
+
+    Raises:
+        InputError: listing every problem found.
+    """
+    source = str(source)
+    data = _parse_json(text, source)
+    reader = FieldReader(Path(source), data)
+    if reader.problems:
+        reader.raise_if_problems()
+    fmt = reader.string("format")
+    if fmt is not None and fmt != PLAN_FORMAT:
+        reader.add("format", f"unknown format '{fmt}'", PLAN_FORMAT)
+    if fmt != PLAN_FORMAT:
+        reader.raise_if_problems()  # another format: the other fields would only add noise
+    reader.check_keys((), PLAN_KEYS)  # unknown keys; each accessor reports its missing field
+    status = reader.string("status", choices=STATUSES)
+    solved = status == "solved"
+    reason = reader.data.get("reason")
+    if "reason" not in reader.data:
+        reader.add(None, "missing field 'reason'", "null, or a string saying why there is no plan")
+    else:
+        if status == "solved" and reason is not None:
+            reader.add("reason", f"a solved plan has no reason, found {describe(reason)}", "null")
+        elif (
+            status in STATUSES and status != "solved" and (not isinstance(reason, str) or not reason.strip())
+        ):
+            reader.add(
+                "reason",
+                f"a {status} plan needs a reason, found {describe(reason)}",
+                "a non-empty string saying why there is no plan",
+            )
+    scene = _name(reader, "scene")
+    domain, strategy, cost = _label(reader, "domain"), _label(reader, "strategy"), _label(reader, "cost")
+    seed = reader.data.get("seed")
+    if "seed" not in reader.data:
+        reader.add(None, "missing field 'seed'", "an integer")
+    elif isinstance(seed, bool) or not isinstance(seed, int):
+        reader.add("seed", f"not an integer: {describe(seed)}", "an integer")
+    displaced = _read_strings(reader, "displaced", names=True, unique=False)
+    metrics = _read_metrics(reader, solved)
+    joint_names = _read_strings(reader, "joint_names", names=False, unique=True)
+    n_joints = len(joint_names) if joint_names is not None else None
+
+    steps: list[Step] | None = []
+    if solved:
+        steps = _read_steps(reader, n_joints)
+    elif status is not None and reader.data.get("steps"):
+        reader.add("steps", f"a {status} plan has no steps", "no 'steps' (or an empty list)")
+    if solved and steps is not None and displaced is not None:
+        moved = [s.object for s in steps if isinstance(s, DisplaceStep)]
+        if list(displaced) != moved:
+            reader.add(
+                "displaced",
+                f"{list(displaced)} differs from the objects of the displace steps {moved}",
+                "each displaced object once per displace step, in order",
+            )
+    elif status is not None and not solved and displaced:
+        reader.add("displaced", f"a {status} plan displaces nothing, found {list(displaced)}", "[]")
+    reader.raise_if_problems()
+    try:
+        return Plan(
+            status=status,
+            reason=reason,
+            scene=scene,
+            domain=domain,  # type: ignore[arg-type]
+            strategy=strategy,
+            cost=cost,
+            seed=seed,
+            displaced=displaced,  # type: ignore[arg-type]
+            metrics=metrics,
+            joint_names=joint_names,
+            steps=tuple(steps or ()),  # type: ignore[arg-type]
+        )
+    except ValueError as exc:  # a check above should have caught it first
+        raise InputError.at(source, str(exc), expected="a plan as in the contract") from None
+
+
+def read_plan(path: Path | str) -> Plan:
+    """Read and validate a plan file.
+
+    Raises:
+        InputError: the file is missing, unreadable, not JSON, or not a valid plan
+            (every problem listed, each naming its field).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError.at(path, "file not found", expected="a plan JSON file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError.at(path, f"cannot read file: {exc}", expected="a UTF-8 JSON plan file") from None
+    return plan_from_json(text, path)

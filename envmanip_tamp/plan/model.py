@@ -1,0 +1,341 @@
+"""The plan model (contract section 3): what a planner returns and a plan file holds.
+
+A plan is a sequence of steps, one per action of the symbolic plan (``walk``,
+``grasp``, ``displace``, ``release``), each carrying its geometric payload: base
+paths as ``(x, y, theta)`` waypoints (m, m, rad), object motions likewise, and
+whole-body trajectories as joint vectors (rad or m per joint, in the plan's
+``joint_names`` order).
+
+Every value is immutable and made of plain Python numbers: whatever sequences (numpy
+arrays included) a step is built from are converted to tuples of floats when it is
+built, and checked for shape and finiteness. A wrong value here is a bug of the code
+that built it, so it raises `ValueError`; bad plan *files* are reported by
+`envmanip_tamp.plan.io.read_plan` as `InputError`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import ClassVar
+
+PLAN_FORMAT = "envmanip-plan/1"
+STATUSES = ("solved", "unsolvable", "timeout")
+"""``solved``: the plan has steps; ``unsolvable``: proved that none exists under the
+model (``reason`` says why); ``timeout``: the time limit ran out first."""
+
+Waypoint = tuple[float, float, float]
+BasePath = tuple[Waypoint, ...]
+JointVector = tuple[float, ...]
+Trajectory = tuple[JointVector, ...]
+
+
+def as_waypoint(values: Iterable[float], what: str = "waypoint") -> Waypoint:
+    """``[x, y, theta]`` (m, m, rad) as a tuple of three finite floats."""
+    out = tuple(float(v) for v in values)
+    if len(out) != 3:
+        raise ValueError(f"{what}: expected [x, y, theta], got {len(out)} values")
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError(f"{what}: non-finite value in {out}")
+    return out  # type: ignore[return-value]
+
+
+def as_path(points: Iterable[Iterable[float]], what: str = "path") -> BasePath:
+    """A sequence of ``[x, y, theta]`` waypoints as a tuple of waypoints (at least one)."""
+    out = tuple(as_waypoint(p, f"{what}[{i}]") for i, p in enumerate(points))
+    if not out:
+        raise ValueError(f"{what}: a path needs at least one waypoint")
+    return out
+
+
+def as_trajectory(vectors: Iterable[Iterable[float]], what: str = "trajectory") -> Trajectory:
+    """Joint vectors as a tuple of tuples of finite floats, all of the same length."""
+    out = tuple(tuple(float(v) for v in q) for q in vectors)
+    lengths = {len(q) for q in out}
+    if len(lengths) > 1:
+        raise ValueError(f"{what}: joint vectors of different lengths {sorted(lengths)}")
+    for i, q in enumerate(out):
+        if not all(math.isfinite(v) for v in q):
+            raise ValueError(f"{what}[{i}]: non-finite joint value")
+    return out
+
+
+def _set(obj: object, name: str, value: object) -> None:
+    object.__setattr__(obj, name, value)
+
+
+def _check_name(value: str, what: str) -> None:
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"{what}: expected a non-empty name, got {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class WalkStep:
+    """The robot walks along ``path`` (base waypoints, m/m/rad), hands free.
+
+    Attributes:
+        pddl: the ground action, e.g. ``(walk q0 q1)``.
+        path: base waypoints; straight interpolation between consecutive ones.
+    """
+
+    action: ClassVar[str] = "walk"
+    pddl: str
+    path: BasePath
+
+    def __post_init__(self) -> None:
+        _set(self, "pddl", str(self.pddl))
+        _set(self, "path", as_path(self.path))
+
+    @property
+    def base_path(self) -> BasePath:
+        return self.path
+
+
+@dataclass(frozen=True, slots=True)
+class GraspStep:
+    """Standing at ``stance``, the robot takes ``object`` in its hands.
+
+    Attributes:
+        pddl: the ground action.
+        object: name of the movable object.
+        stance: the base pose (x, y, theta) the grasp is made from.
+        trajectory: whole-body joint vectors from the walking posture to the grasp.
+    """
+
+    action: ClassVar[str] = "grasp"
+    pddl: str
+    object: str
+    stance: Waypoint
+    trajectory: Trajectory
+
+    def __post_init__(self) -> None:
+        _check_name(self.object, "grasp.object")
+        _set(self, "pddl", str(self.pddl))
+        _set(self, "stance", as_waypoint(self.stance, "grasp.stance"))
+        _set(self, "trajectory", as_trajectory(self.trajectory, "grasp.trajectory"))
+
+    @property
+    def base_path(self) -> BasePath:
+        return (self.stance,)
+
+
+@dataclass(frozen=True, slots=True)
+class DisplaceStep:
+    """The robot moves ``object`` from ``from_pose`` to ``to_pose`` (pushing or carrying).
+
+    Attributes:
+        pddl: the ground action.
+        object: name of the movable object.
+        from_pose: the object's pose (x, y, yaw) before; JSON key ``from``.
+        to_pose: the object's pose after; JSON key ``to``.
+        path: the robot's base waypoints while it moves the object.
+        object_path: the object's waypoints, from ``from_pose`` to ``to_pose``.
+        trajectory: whole-body joint vectors along the motion.
+    """
+
+    action: ClassVar[str] = "displace"
+    pddl: str
+    object: str
+    from_pose: Waypoint
+    to_pose: Waypoint
+    path: BasePath
+    object_path: BasePath
+    trajectory: Trajectory
+
+    def __post_init__(self) -> None:
+        _check_name(self.object, "displace.object")
+        _set(self, "pddl", str(self.pddl))
+        _set(self, "from_pose", as_waypoint(self.from_pose, "displace.from"))
+        _set(self, "to_pose", as_waypoint(self.to_pose, "displace.to"))
+        _set(self, "path", as_path(self.path, "displace.path"))
+        _set(self, "object_path", as_path(self.object_path, "displace.object_path"))
+        _set(self, "trajectory", as_trajectory(self.trajectory, "displace.trajectory"))
+
+    @property
+    def base_path(self) -> BasePath:
+        return self.path
+
+
+@dataclass(frozen=True, slots=True)
+class ReleaseStep:
+    """The robot lets go of ``object`` and returns to its walking posture.
+
+    Attributes:
+        pddl: the ground action.
+        object: name of the movable object.
+        trajectory: whole-body joint vectors from the grasp back to walking.
+    """
+
+    action: ClassVar[str] = "release"
+    pddl: str
+    object: str
+    trajectory: Trajectory
+
+    def __post_init__(self) -> None:
+        _check_name(self.object, "release.object")
+        _set(self, "pddl", str(self.pddl))
+        _set(self, "trajectory", as_trajectory(self.trajectory, "release.trajectory"))
+
+    @property
+    def base_path(self) -> BasePath:
+        return ()
+
+
+Step = WalkStep | GraspStep | DisplaceStep | ReleaseStep
+
+STEP_TYPES: Mapping[str, type] = MappingProxyType(
+    {cls.action: cls for cls in (WalkStep, GraspStep, DisplaceStep, ReleaseStep)}
+)
+"""Step classes by their ``action`` name, as written in plan files."""
+
+
+def _optional_finite(value: float | None, what: str) -> float | None:
+    if value is None:
+        return None
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{what}: non-finite value {out}")
+    return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Metrics:
+    """What a planning run measured.
+
+    Attributes:
+        cost: the value of the plan under the run's cost criterion (None if unsolved).
+        walk_distance: total distance walked by the robot base, m (None if unsolved).
+        workload: sum of the displaced objects' workloads, kg (None if unsolved).
+        planning_time_s: wall-clock seconds spent planning.
+        sampler_calls: calls per sampler name (counts >= 0), kept in name order.
+    """
+
+    cost: float | None = None
+    walk_distance: float | None = None
+    workload: float | None = None
+    planning_time_s: float = 0.0
+    sampler_calls: Mapping[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("cost", "walk_distance", "workload"):
+            _set(self, name, _optional_finite(getattr(self, name), f"metrics.{name}"))
+        time = _optional_finite(self.planning_time_s, "metrics.planning_time_s")
+        if time is None or time < 0:
+            raise ValueError(f"metrics.planning_time_s: expected seconds >= 0, got {self.planning_time_s!r}")
+        _set(self, "planning_time_s", time)
+        calls = {}
+        for key in sorted(self.sampler_calls):
+            count = self.sampler_calls[key]
+            if isinstance(count, bool) or int(count) != count or count < 0:
+                raise ValueError(f"metrics.sampler_calls.{key}: expected a count >= 0, got {count!r}")
+            calls[str(key)] = int(count)
+        _set(self, "sampler_calls", MappingProxyType(calls))
+
+    def __hash__(self) -> int:
+        return hash(
+            (
+                self.cost,
+                self.walk_distance,
+                self.workload,
+                self.planning_time_s,
+                tuple(self.sampler_calls.items()),
+            )
+        )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Plan:
+    """A planning result (contract section 3).
+
+    Attributes:
+        format: always `PLAN_FORMAT`.
+        status: one of `STATUSES`.
+        reason: why there is no plan (required unless solved, None when solved).
+        scene: the scene's name.
+        domain: the domain's name.
+        strategy: the strategy that planned (``task-graph``, ``backtrack``, ...).
+        cost: the cost criterion (``distance``, ``workload``, ``objects``).
+        seed: the random seed of the run.
+        displaced: each displaced object once per displacement, in order.
+        metrics: what the run measured.
+        joint_names: the order of the joint vectors of every trajectory.
+        steps: the steps, in execution order (empty unless solved).
+    """
+
+    format: str = PLAN_FORMAT
+    status: str
+    reason: str | None = None
+    scene: str
+    domain: str
+    strategy: str
+    cost: str
+    seed: int
+    displaced: tuple[str, ...] = ()
+    metrics: Metrics = field(default_factory=Metrics)
+    joint_names: tuple[str, ...] = ()
+    steps: tuple[Step, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.format != PLAN_FORMAT:
+            raise ValueError(f"format: expected {PLAN_FORMAT!r}, got {self.format!r}")
+        if self.status not in STATUSES:
+            raise ValueError(f"status: expected one of {', '.join(STATUSES)}, got {self.status!r}")
+        if isinstance(self.seed, bool) or int(self.seed) != self.seed:
+            raise ValueError(f"seed: expected an integer, got {self.seed!r}")
+        _set(self, "seed", int(self.seed))
+        _set(self, "displaced", tuple(str(d) for d in self.displaced))
+        _set(self, "joint_names", tuple(str(j) for j in self.joint_names))
+        _set(self, "steps", tuple(self.steps))
+        for name in ("scene", "domain", "strategy", "cost"):
+            _check_name(getattr(self, name), name)
+        if self.status == "solved":
+            if self.reason is not None:
+                raise ValueError("reason: a solved plan has no reason")
+        else:
+            if not self.reason:
+                raise ValueError(f"reason: a {self.status} plan needs a reason")
+            if self.steps or self.displaced:
+                raise ValueError(f"steps: a {self.status} plan has no steps and displaces nothing")
+        for i, step in enumerate(self.steps):
+            if not isinstance(step, tuple(STEP_TYPES.values())):
+                raise ValueError(f"steps[{i}]: not a step: {type(step).__name__}")
+            trajectory = getattr(step, "trajectory", ())
+            for q in trajectory:
+                if len(q) != len(self.joint_names):
+                    raise ValueError(
+                        f"steps[{i}].trajectory: joint vectors of length {len(q)}, "
+                        f"expected {len(self.joint_names)} (the joint_names)"
+                    )
+        moved = tuple(s.object for s in self.steps if isinstance(s, DisplaceStep))
+        if self.status == "solved" and moved != self.displaced:
+            raise ValueError(
+                f"displaced: {list(self.displaced)} differs from the displace steps {list(moved)}"
+            )
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"
+
+    def displace_steps(self) -> tuple[DisplaceStep, ...]:
+        """The displacements, in order."""
+        return tuple(s for s in self.steps if isinstance(s, DisplaceStep))
+
+    def base_path(self) -> BasePath:
+        """Every base waypoint of the plan in order, consecutive duplicates dropped."""
+        out: list[Waypoint] = []
+        for step in self.steps:
+            for w in step.base_path:
+                if not out or out[-1] != w:
+                    out.append(w)
+        return tuple(out)
+
+    def final_object_poses(self) -> dict[str, Waypoint]:
+        """Where each displaced object stands after the plan (x, y, yaw)."""
+        return {s.object: s.to_pose for s in self.displace_steps()}
+
+    def final_robot_pose(self) -> Waypoint | None:
+        """The robot's last base pose in the plan, or None if it has no base motion."""
+        path = self.base_path()
+        return path[-1] if path else None

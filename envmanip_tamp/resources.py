@@ -1,0 +1,48 @@
+"""Where the shipped domain, geometry and scene files live.
+
+In a source checkout (or an editable install) they are the top-level folders
+``domains/``, ``geometry/`` and ``scenes/`` next to the package. A wheel installs
+them under ``<prefix>/share/envmanip-tamp/``.
+"""
+
+from __future__ import annotations
+
+import sys
+from functools import cache
+from pathlib import Path
+
+DATA_FOLDERS = ("domains", "geometry", "scenes")
+
+
+@cache
+def shipped_root() -> Path:
+    """The folder holding ``domains/``, ``geometry/`` and ``scenes/``."""
+    source = Path(__file__).resolve().parent.parent
+    if (source / "geometry" / "robots").is_dir():
+        return source
+    for prefix in (sys.prefix, sys.base_prefix):
+        installed = Path(prefix) / "share" / "envmanip-tamp"
+        if (installed / "geometry").is_dir():
+            return installed
+    return source
+
+
+def shipped_geometry() -> Path:
+    return shipped_root() / "geometry"
+
+
+def geometry_roots(domain_file: Path) -> tuple[Path, ...]:
+    """Folders searched for robot and object type files, first match wins.
+
+    A project's own ``geometry/`` beside its ``domains/`` folder (the folder that
+    holds the domain file's folder) comes first, then the shipped geometry; this is
+    how a new object type is added without touching the package.
+    """
+    roots: list[Path] = []
+    own = domain_file.resolve().parent.parent / "geometry"
+    if own.is_dir():
+        roots.append(own)
+    shipped = shipped_geometry().resolve()
+    if shipped not in roots:
+        roots.append(shipped)
+    return tuple(roots)
