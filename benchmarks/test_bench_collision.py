@@ -49,7 +49,8 @@ def configurations(scene, robot):
     lower, upper = robot.joint_limits()
     out = []
     for _ in range(64):
-        base = (float(rng.uniform(0.5, 5.5)), float(rng.uniform(0.5, 4.5)), float(rng.uniform(-math.pi, math.pi)))
+        base = (float(rng.uniform(0.5, 5.5)), float(rng.uniform(0.5, 4.5)),
+                float(rng.uniform(-math.pi, math.pi)))
         out.append((base, rng.uniform(lower, upper)))
     return out
 

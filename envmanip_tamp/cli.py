@@ -51,10 +51,6 @@ def _cmd_render(args: argparse.Namespace) -> int:
         raise InputError.at(out, "output folder does not exist", field="-o", expected="an existing folder")
     inputs = load_inputs(Path(args.domain), Path(args.scene))
     plan = read_plan(Path(args.plan)) if args.plan else None
-    if plan is not None and plan.scene != inputs.scene.name:
-        raise InputError.at(
-            args.plan, f"plan is for scene '{plan.scene}'", field="scene", expected=f"'{inputs.scene.name}'"
-        )
     if args.view == "3d":
         render_3d(inputs.scene, out, plan=plan)
     else:

@@ -8,9 +8,10 @@
   overlap of prisms is exactly a 2-D overlap of footprints. A footprint leaving the bounds
   collides with `BOUNDS`.
 - **3-D layer**: every scene object's collision parts. With a `PinocchioRobot`, the robot's
-  links are the URDF's ``<collision>`` primitives (box, cylinder, sphere) placed by forward
-  kinematics. The floor is not an obstacle; a robot link reaching below z = -`FLOOR_PENETRATION`
-  collides with `FLOOR` instead, so feet standing on the floor are fine.
+  links are the URDF's ``<collision>`` primitives (box, cylinder, sphere; see
+  `envmanip_tamp.backends.urdf_collision`) placed by pinocchio's forward kinematics. The floor
+  is not an obstacle; a robot link reaching below z = -`FLOOR_PENETRATION` collides with
+  `FLOOR` instead, so feet standing on the floor are fine.
 
 A pair is in collision when it penetrates by more than ``tolerance`` (m): the probing shape
 (the robot's footprint or links, an object's footprint at a trial pose) is shrunk by
@@ -23,10 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-import xml.etree.ElementTree as ET
 from collections.abc import Collection, Iterator, Sequence
-from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import fcl
@@ -34,9 +32,10 @@ import numpy as np
 import pinocchio as pin
 
 from envmanip_tamp.backends import BOUNDS, FLOOR
+from envmanip_tamp.backends.urdf_collision import LinkGeometry, read_urdf_collisions
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.world.scene import Scene
-from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D, Primitive, Shape
+from envmanip_tamp.world.shapes import Box, Pose2D, Primitive, Shape
 
 if TYPE_CHECKING:
     from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
@@ -50,53 +49,6 @@ PRISM_HEIGHT = 1.0
 WALL_THICKNESS = 1.0
 """Thickness (m) of the 2-D walls outside ``scene.bounds``."""
 _MIN_SIZE = 1e-4  # m: the smallest extent a shrunk probe keeps
-
-
-@dataclass(frozen=True, slots=True)
-class LinkGeometry:
-    """One ``<collision>`` primitive of a URDF link.
-
-    kind: ``box`` (size: full extents x, y, z), ``cylinder`` (size: radius, length along z)
-    or ``sphere`` (size: radius); m. xyz (m) and rpy (rad, URDF fixed-axis roll-pitch-yaw):
-    the primitive's frame in the link frame.
-    """
-
-    link: str
-    kind: str
-    size: tuple[float, ...]
-    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    def rotation(self) -> np.ndarray:
-        """The 3x3 rotation of the primitive's frame in the link frame."""
-        return _rpy_matrix(*self.rpy)
-
-    def geometry(self, shrink: float = 0.0) -> fcl.CollisionGeometry:
-        """A new FCL geometry of the primitive, every surface moved ``shrink`` (m) inwards."""
-        if self.kind == "box":
-            return fcl.Box(*(max(s - 2 * shrink, _MIN_SIZE) for s in self.size))
-        if self.kind == "cylinder":
-            return fcl.Cylinder(max(self.size[0] - shrink, _MIN_SIZE), max(self.size[1] - 2 * shrink, _MIN_SIZE))
-        return fcl.Sphere(max(self.size[0] - shrink, _MIN_SIZE))
-
-    def lowest_z(self, rotation: np.ndarray, translation: np.ndarray) -> float:
-        """The lowest world z (m) of the primitive placed by ``rotation`` and ``translation``."""
-        if self.kind == "box":
-            return float(translation[2] - 0.5 * np.abs(rotation[2]) @ np.asarray(self.size))
-        if self.kind == "cylinder":
-            cz = abs(float(rotation[2, 2]))
-            return float(translation[2] - cz * self.size[1] / 2 - self.size[0] * math.sqrt(max(0.0, 1 - cz * cz)))
-        return float(translation[2] - self.size[0])
-
-
-def _rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
 
 
 def _yaw_matrix(yaw: float) -> np.ndarray:
@@ -116,51 +68,13 @@ def _quaternion_matrix(q: Sequence[float]) -> np.ndarray:
     ])
 
 
-def _floats(text: str | None, count: int, default: float = 0.0) -> tuple[float, ...]:
-    if text is None:
-        return (default,) * count
-    values = tuple(float(v) for v in text.split())
-    if len(values) != count:
-        raise ValueError(f"expected {count} numbers, found {text!r}")
-    return values
-
-
-def read_urdf_collisions(path: Path) -> tuple[LinkGeometry, ...]:
-    """The ``<collision>`` primitives of every link of the URDF at ``path``, in file order.
-
-    Raises:
-        InputError: unreadable XML, or a collision geometry other than box, cylinder, sphere.
-    """
-    try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as exc:
-        raise InputError.at(path, f"cannot read the URDF: {exc}") from exc
-    parts = []
-    for link in root.findall("link"):
-        name = link.get("name", "")
-        for collision in link.findall("collision"):
-            origin = collision.find("origin")
-            shape = next(iter(collision.find("geometry") or ()), None)
-            try:
-                xyz = _floats(None if origin is None else origin.get("xyz"), 3)
-                rpy = _floats(None if origin is None else origin.get("rpy"), 3)
-                if shape is not None and shape.tag == "box":
-                    size = _floats(shape.get("size"), 3)
-                elif shape is not None and shape.tag == "cylinder":
-                    size = (float(shape.get("radius", "nan")), float(shape.get("length", "nan")))
-                elif shape is not None and shape.tag == "sphere":
-                    size = (float(shape.get("radius", "nan")),)
-                else:
-                    what = "no geometry" if shape is None else f"<{shape.tag}>"
-                    raise InputError.at(path, f"link {name!r}: unsupported collision geometry {what}",
-                                        expected="box, cylinder or sphere")
-            except ValueError as exc:
-                raise InputError.at(path, f"link {name!r}: bad collision element: {exc}") from exc
-            if not all(math.isfinite(v) and v > 0 for v in size):
-                raise InputError.at(path, f"link {name!r}: bad <{shape.tag}> dimensions {size}",
-                                    expected="positive numbers")
-            parts.append(LinkGeometry(name, shape.tag, size, xyz, rpy))  # type: ignore[arg-type]
-    return tuple(parts)
+def _link_geometry(part: LinkGeometry, shrink: float = 0.0) -> fcl.CollisionGeometry:
+    """A new FCL geometry of a URDF primitive, every surface moved ``shrink`` (m) inwards."""
+    if part.kind == "box":
+        return fcl.Box(*(max(s - 2 * shrink, _MIN_SIZE) for s in part.size))
+    if part.kind == "cylinder":
+        return fcl.Cylinder(max(part.size[0] - shrink, _MIN_SIZE), max(part.size[1] - 2 * shrink, _MIN_SIZE))
+    return fcl.Sphere(max(part.size[0] - shrink, _MIN_SIZE))
 
 
 def _prism_geometry(shape: Shape, shrink: float = 0.0) -> fcl.CollisionGeometry:
@@ -201,29 +115,28 @@ class FclCollisionWorld:
         self._collide_request = fcl.CollisionRequest()
         self._distance_request = fcl.DistanceRequest(enable_signed_distance=True)
         self._names: dict[int, str] = {}  # id(geometry) -> object name, both layers
-        self._shapes: dict[str, Shape] = {}  # object -> footprint envelope
         self._flat: dict[str, fcl.CollisionObject] = {}
         self._solid: dict[str, list[fcl.CollisionObject]] = {}
         self._parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}  # movable parts, object frame
         self._poses: dict[str, Pose2D] = {}
+        self._frames: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # movable object frames, 3-D
         self._movables = frozenset(obj.name for obj in scene.movable)
         self._absent: set[str] = set()
         walls = self._walls()
         for f in scene.fixed:
-            self._shapes[f.name] = f.shape
             self._flat[f.name] = self._register(f.name, _prism_geometry(f.shape), _floor_transform(f.pose))
             p = f.primitive()
             self._solid[f.name] = [self._register(f.name, _solid_geometry(p.shape), fcl.Transform(
                 _yaw_matrix(p.yaw), np.asarray(p.position, dtype=float)))]
         for obj in scene.movable:
-            self._shapes[obj.name] = obj.type.shape
             self._flat[obj.name] = self._register(obj.name, _prism_geometry(obj.type.shape),
                                                   _floor_transform(obj.pose))
             self._parts[obj.name] = [_primitive_frame(p) for p in obj.type.parts]
             self._solid[obj.name] = [self._register(obj.name, _solid_geometry(p.shape))
                                      for p in obj.type.parts]
             self._poses[obj.name] = obj.pose
-            self._place_solid(obj.name, _yaw_matrix(obj.pose.yaw), np.array([obj.pose.x, obj.pose.y, 0.0]))
+            self._frames[obj.name] = (_yaw_matrix(obj.pose.yaw), np.array([obj.pose.x, obj.pose.y, 0.0]))
+            self._place_solid(obj.name, *self._frames[obj.name])
         self._flat_manager = fcl.DynamicAABBTreeCollisionManager()
         self._flat_manager.registerObjects([*walls, *self._flat.values()])
         self._flat_manager.setup()
@@ -258,15 +171,20 @@ class FclCollisionWorld:
             (Box((lx + 2 * t, t, 1.0)), Pose2D(cx, ymin - t / 2)),
             (Box((lx + 2 * t, t, 1.0)), Pose2D(cx, ymax + t / 2)),
         )
-        return [self._register(BOUNDS, _prism_geometry(shape), _floor_transform(pose)) for shape, pose in walls]
+        return [self._register(BOUNDS, _prism_geometry(shape), _floor_transform(pose))
+                for shape, pose in walls]
 
     def _build_robot(self, robot: PinocchioRobot) -> None:
         model = robot.model
         parts = read_urdf_collisions(robot.description.urdf_path)
+        if not parts:
+            raise InputError.at(robot.description.urdf_path, "no link has collision geometry",
+                                expected="<collision> elements for the 3-D robot queries")
         joints, locals_ = [], []
         for part in parts:
             if not model.existFrame(part.link, pin.BODY):
-                raise InputError.at(robot.description.urdf_path, f"pinocchio has no frame for link {part.link!r}")
+                raise InputError.at(robot.description.urdf_path,
+                                    f"pinocchio has no frame for link {part.link!r}")
             frame = model.frames[model.getFrameId(part.link, pin.BODY)]
             joints.append(frame.parentJoint)
             locals_.append(frame.placement.homogeneous @ _homogeneous(part.rotation(), np.asarray(part.xyz)))
@@ -283,10 +201,10 @@ class FclCollisionWorld:
         self._part_links = {}
         self._robot_parts = []
         for part in parts:
-            geometry = part.geometry(self.tolerance)
+            geometry = _link_geometry(part, self.tolerance)
             self._part_links[id(geometry)] = part.link
             self._robot_parts.append(fcl.CollisionObject(geometry))
-        self._robot_parts_exact = [fcl.CollisionObject(part.geometry()) for part in parts]
+        self._robot_parts_exact = [fcl.CollisionObject(_link_geometry(part)) for part in parts]
         self._robot_manager = fcl.DynamicAABBTreeCollisionManager()
         self._robot_manager.registerObjects(self._robot_parts)
         self._robot_manager.setup()
@@ -316,6 +234,7 @@ class FclCollisionWorld:
 
     def _place(self, name: str, pose: Pose2D, rotation: np.ndarray, translation: np.ndarray) -> None:
         self._poses[name] = pose
+        self._frames[name] = (rotation, translation)
         self._flat[name].setTransform(_floor_transform(pose))
         self._place_solid(name, rotation, translation)
         if name not in self._absent:
@@ -359,6 +278,22 @@ class FclCollisionWorld:
         finally:
             for name in removed:
                 self.restore_object(name)
+
+    @contextlib.contextmanager
+    def saved(self) -> Iterator["FclCollisionWorld"]:
+        """Where every movable object is, and which objects are absent, are restored when the
+        block ends (to try a displacement and roll it back)."""
+        poses, frames, absent = dict(self._poses), dict(self._frames), set(self._absent)
+        try:
+            yield self
+        finally:
+            for name in self._absent - absent:
+                self.restore_object(name)
+            for name in absent - self._absent:
+                self.remove_object(name)
+            for name, pose in poses.items():
+                if pose != self._poses[name] or frames[name] is not self._frames[name]:
+                    self._place(name, pose, *frames[name])
 
     @property
     def absent(self) -> frozenset[str]:

@@ -23,55 +23,18 @@ collision when it penetrates by more than ``tolerance`` (m); robot links may sin
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import math
-import os
-import sys
 from collections.abc import Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from envmanip_tamp.backends import BOUNDS, FLOOR, ROBOT
+from envmanip_tamp.backends.bullet_client import BulletClient, connect, pybullet, quiet, shape_arrays
 from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D, Primitive, Shape
 
-
-def _flush_c_stdio() -> None:
-    try:
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError, TypeError):
-        pass
-
-
-@contextlib.contextmanager
-def _quiet(fds: Sequence[int] = (1, 2)) -> Iterator[None]:
-    """Send what native code writes to the file descriptors ``fds`` to the null device."""
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(AttributeError, ValueError, OSError):
-            stream.flush()
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    saved: list[tuple[int, int]] = []
-    try:
-        for fd in fds:
-            try:
-                saved.append((fd, os.dup(fd)))
-            except OSError:
-                continue
-            os.dup2(devnull, fd)
-        yield
-    finally:
-        _flush_c_stdio()
-        for fd, copy in saved:
-            os.dup2(copy, fd)
-            os.close(copy)
-        os.close(devnull)
-
-
-with _quiet():  # pybullet writes a build banner on import
-    import pybullet
-    from pybullet_utils.bullet_client import BulletClient
 
 TOLERANCE = 1e-3
 """Default penetration (m) a pair may have without being a collision."""
@@ -92,13 +55,6 @@ _GROUP_3D, _GROUP_2D = 1, 2
 _INVISIBLE = (0.0, 0.0, 0.0, 0.0)
 _FIXED_COLOUR = (0.55, 0.55, 0.6, 1.0)
 _FLOOR_COLOUR = (0.93, 0.93, 0.9, 1.0)
-_TYPE_COLOURS = {
-    "chair": (0.8, 0.2, 0.2, 1.0),
-    "trash_box": (0.2, 0.35, 0.85, 1.0),
-    "box": (0.72, 0.55, 0.33, 1.0),
-    "table": (0.6, 0.42, 0.25, 1.0),
-}
-_OTHER_COLOUR = (0.3, 0.65, 0.3, 1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,24 +79,6 @@ def _quaternion_yaw(q: Sequence[float]) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _shape_arrays(parts: Sequence[Primitive]) -> dict[str, list]:
-    """Keyword arguments common to ``createCollisionShapeArray`` and ``createVisualShapeArray``."""
-    arrays: dict[str, list] = {"shapeTypes": [], "halfExtents": [], "radii": [], "lengths": []}
-    for part in parts:
-        shape = part.shape
-        if isinstance(shape, Box):
-            arrays["shapeTypes"].append(pybullet.GEOM_BOX)
-            arrays["halfExtents"].append([s / 2.0 for s in shape.size])
-            arrays["radii"].append(0.0)
-            arrays["lengths"].append(0.0)
-        else:
-            arrays["shapeTypes"].append(pybullet.GEOM_CYLINDER)
-            arrays["halfExtents"].append([0.0, 0.0, 0.0])
-            arrays["radii"].append(shape.radius)
-            arrays["lengths"].append(shape.height)
-    return arrays
-
-
 def _prism(shape: Shape) -> Primitive:
     """The footprint prism of ``shape``: `PRISM_HEIGHT` high, standing on the floor."""
     prism: Shape = (Box((shape.size[0], shape.size[1], PRISM_HEIGHT)) if isinstance(shape, Box)
@@ -163,8 +101,7 @@ class PyBulletWorld:
     def __init__(self, scene: Scene, *, gui: bool = False, tolerance: float = TOLERANCE):
         self.scene = scene
         self.tolerance = float(tolerance)
-        with _quiet():
-            self._client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        self._client = connect(gui=gui)
         self._closed = False
         self._names: dict[int, str] = {}  # 3-D body id -> name
         self._bodies: dict[str, int] = {}  # 3-D object name -> body id
@@ -184,7 +121,7 @@ class PyBulletWorld:
     def _body(self, parts: Sequence[Primitive], pose: Pose2D, *, mass: float,
               colour: tuple[float, ...] | None, group: int) -> int:
         c = self._client
-        arrays = _shape_arrays(parts)
+        arrays = shape_arrays(parts)
         positions = [list(p.position) for p in parts]
         orientations = [list(_yaw_quaternion(p.yaw)) for p in parts]
         collision = c.createCollisionShapeArray(
@@ -222,7 +159,7 @@ class PyBulletWorld:
             self._bodies[f.name] = body
             self._prisms[f.name] = self._add_prism(f.name, f.shape, f.pose)
         for obj in self.scene.movable:
-            colour = _TYPE_COLOURS.get(obj.type.name, _OTHER_COLOUR)
+            colour = (*(int(obj.type.colour[k:k + 2], 16) / 255.0 for k in (1, 3, 5)), 1.0)
             body = self._body(obj.type.parts, obj.pose, mass=obj.mass, colour=colour, group=_GROUP_3D)
             self._names[body] = obj.name
             self._bodies[obj.name] = body
@@ -244,7 +181,7 @@ class PyBulletWorld:
     def _build_robot(self) -> None:
         c = self._client
         desc = self.scene.robot
-        with _quiet():
+        with quiet():
             robot = c.loadURDF(str(desc.urdf_path), useFixedBase=False,
                                flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
         self._robot = robot
@@ -362,7 +299,7 @@ class PyBulletWorld:
         position, orientation = self.robot_base_transform()
         return Pose2D(position[0], position[1], _quaternion_yaw(orientation))
 
-    def robot_base_transform(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+    def robot_base_transform(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """The root link frame: position (m) and quaternion (x, y, z, w)."""
         c = self._client
         position, orientation = c.getBasePositionAndOrientation(self._robot)
@@ -423,7 +360,7 @@ class PyBulletWorld:
         position, orientation = self._client.getBasePositionAndOrientation(self._movable(name))
         return Pose2D(position[0], position[1], _quaternion_yaw(orientation))
 
-    def object_transform(self, name: str) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+    def object_transform(self, name: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """The object frame of the movable ``name``: position (m), quaternion (x, y, z, w)."""
         return self._client.getBasePositionAndOrientation(self._movable(name))
 
@@ -462,7 +399,8 @@ class PyBulletWorld:
         c = self._client
         boxes = self._link_aabbs()
         rows_a, rows_b = self._self_rows
-        overlap = np.all((boxes[rows_a, 0] <= boxes[rows_b, 1]) & (boxes[rows_b, 0] <= boxes[rows_a, 1]), axis=1)
+        overlap = np.all((boxes[rows_a, 0] <= boxes[rows_b, 1]) & (boxes[rows_b, 0] <= boxes[rows_a, 1]),
+                         axis=1)
         contacts = []
         for k in np.flatnonzero(overlap):
             a, b = self._self_pairs[k]
@@ -508,39 +446,42 @@ class PyBulletWorld:
                     break
         return sorted(hits)
 
-    def footprint_collisions(self, pose: Pose2D, ignore: Collection[str] = ()) -> list[str]:
-        """Names of the footprints the robot's walking footprint at ``pose`` overlaps (by
-        more than ``tolerance``), `BOUNDS` if it leaves the bounds; sorted."""
+    def _footprint_probe(self, pose: Pose2D) -> int:
         self._client.resetBasePositionAndOrientation(
             self._footprint, [pose.x, pose.y, 0.0], _yaw_quaternion(pose.yaw))
-        return self._prism_hits(self._footprint, ignore, first=False)
+        return self._footprint
 
-    def footprint_collides(self, pose: Pose2D, ignore: Collection[str] = ()) -> bool:
-        """Whether the robot's walking footprint at ``pose`` overlaps a fixed or movable
-        object's footprint, or leaves the bounds; ``ignore`` names objects to treat as absent."""
-        self._client.resetBasePositionAndOrientation(
-            self._footprint, [pose.x, pose.y, 0.0], _yaw_quaternion(pose.yaw))
-        return bool(self._prism_hits(self._footprint, ignore, first=True))
-
-    def object_collisions(self, name: str, pose: Pose2D, ignore: Collection[str] = ()) -> list[str]:
-        """Names of what the footprint of movable ``name`` standing at ``pose`` would overlap
-        (fixed and other movable footprints, `BOUNDS`), the object itself not moved."""
+    @contextlib.contextmanager
+    def _object_probe(self, name: str, pose: Pose2D) -> Iterator[int]:
         self._movable(name)
         self._place_prism(name, pose)
         try:
-            return self._prism_hits(self._prisms[name], ignore, first=False)
+            yield self._prisms[name]
         finally:
             self._place_prism(name, self._poses[name])
+
+    def footprint_collisions(self, pose: Pose2D, ignore: Collection[str] = ()) -> list[str]:
+        """Sorted names of the footprints the robot's walking footprint at ``pose`` overlaps
+        (by more than ``tolerance``), with `BOUNDS` if it leaves the bounds."""
+        return self._prism_hits(self._footprint_probe(pose), ignore, first=False)
+
+    def footprint_collides(self, pose: Pose2D, ignore: Collection[str] = ()) -> bool:
+        """Whether the robot's walking footprint at ``pose`` (m, rad) overlaps a fixed or
+        movable object's footprint, or leaves the bounds; ``ignore`` names objects to treat
+        as absent."""
+        return bool(self._prism_hits(self._footprint_probe(pose), ignore, first=True))
+
+    def object_collisions(self, name: str, pose: Pose2D, ignore: Collection[str] = ()) -> list[str]:
+        """Sorted names of what the footprint of movable ``name`` standing at ``pose`` would
+        overlap (fixed and other movable footprints, `BOUNDS`); the object is not moved."""
+        with self._object_probe(name, pose) as probe:
+            return self._prism_hits(probe, ignore, first=False)
 
     def object_collides(self, name: str, pose: Pose2D, ignore: Collection[str] = ()) -> bool:
         """Whether the footprint of movable ``name`` at ``pose`` overlaps fixed or other
-        movable footprints or leaves the bounds (the object itself is not moved)."""
-        self._movable(name)
-        self._place_prism(name, pose)
-        try:
-            return bool(self._prism_hits(self._prisms[name], ignore, first=True))
-        finally:
-            self._place_prism(name, self._poses[name])
+        movable footprints or leaves the bounds (the object is not moved)."""
+        with self._object_probe(name, pose) as probe:
+            return bool(self._prism_hits(probe, ignore, first=True))
 
     # --- pictures ---------------------------------------------------------------------------
 

@@ -15,10 +15,8 @@ from __future__ import annotations
 import itertools
 import math
 import textwrap
-import zlib
 from collections.abc import Sequence
 from pathlib import Path
-from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,17 +39,6 @@ from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 if TYPE_CHECKING:
     from envmanip_tamp.world.scene import MovableObject, Scene
 
-TYPE_COLOURS = MappingProxyType(
-    {
-        "chair": "#d62728",
-        "trash_box": "#1f77b4",
-        "box": "#8c564b",
-        "table": "#4e9a3a",
-    }
-)
-"""Fill and edge colours of the built-in movable types."""
-FALLBACK_COLOURS = ("#9467bd", "#17becf", "#e377c2", "#bcbd22", "#ff7f0e", "#7f7f7f")
-"""Colours of further types, chosen by a stable hash of the type name."""
 FIXED_COLOUR = "#8f8f8f"
 FLOOR_COLOUR = "#fbfbf8"
 START_COLOUR = "#6a3d9a"
@@ -67,13 +54,6 @@ LEGEND_ROW_IN = 0.16
 """Height (inches) of a legend row, to leave room for the legend beside a flat floor."""
 MARGIN = 0.45
 """Space (m) around the floor in the top-down view; the scale bar sits in it."""
-
-
-def type_colour(type_name: str) -> str:
-    """The colour of a movable type: built-in types fixed, others a stable pick."""
-    if type_name in TYPE_COLOURS:
-        return TYPE_COLOURS[type_name]
-    return FALLBACK_COLOURS[zlib.crc32(type_name.encode()) % len(FALLBACK_COLOURS)]
 
 
 def _darker(colour: str, factor: float = 0.7) -> tuple[float, float, float]:
@@ -136,7 +116,7 @@ def _mass_text(mass: float) -> str:
 
 
 def _draw_object(ax: Axes, obj: MovableObject, pose: Pose2D, *, dashed: bool, grasps: bool) -> Footprint:
-    colour = type_colour(obj.type.name)
+    colour = obj.type.colour
     fp = obj.footprint(pose)
     if dashed:
         ax.add_patch(
@@ -269,11 +249,11 @@ def _draw_plan(ax: Axes, scene: Scene, plan: Plan, layout: LabelLayout, *, footp
         elif isinstance(step, GraspStep):
             obj = scene.movable_named(step.object)
             fp = scene.robot_footprint(Pose2D(*step.stance))
-            ax.add_patch(_patch(fp, fill=False, ec=type_colour(obj.type.name), lw=0.7, alpha=0.8, zorder=5))
+            ax.add_patch(_patch(fp, fill=False, ec=obj.type.colour, lw=0.7, alpha=0.8, zorder=5))
         elif isinstance(step, DisplaceStep):
             number += 1
             obj = scene.movable_named(step.object)
-            colour = type_colour(obj.type.name)
+            colour = obj.type.colour
             _draw_path(ax, scene, step.path, layout, carrying=True, footprints=False)
             new_fp = _draw_object(ax, obj, Pose2D(*step.to_pose), dashed=True, grasps=False)
             layout.objects.append(new_fp.bounds())
@@ -379,7 +359,7 @@ def draw_scene(
         layout.objects.append(fp.bounds())
         if labels:
             text = f"{obj.name}\n{obj.type.name} {_mass_text(obj.mass)} kg"
-            layout.labels.append(Label(text, fp.bounds(), type_colour(obj.type.name)))
+            layout.labels.append(Label(text, fp.bounds(), obj.type.colour))
     if plan is not None and plan.solved:
         _draw_plan(ax, scene, plan, layout, footprints=footprints)
     _draw_start_goal(ax, scene, layout)
@@ -397,8 +377,8 @@ def draw_scene(
 
 def _legend_handles(scene: Scene, plan: Plan | None) -> list:
     handles: list = []
-    for name in sorted({obj.type.name for obj in scene.movable}):
-        colour = type_colour(name)
+    colours = {obj.type.name: obj.type.colour for obj in scene.movable}
+    for name, colour in sorted(colours.items()):
         handles.append(Patch(fc=(*to_rgb(colour), 0.3), ec=colour, lw=1.2, label=name.replace("_", " ")))
     if scene.fixed:
         handles.append(Patch(fc=FIXED_COLOUR, ec="#555555", lw=0.7, label="fixed geometry"))

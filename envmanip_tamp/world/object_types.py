@@ -11,6 +11,8 @@ documented in ``geometry/objects/README.md``.
 from __future__ import annotations
 
 import math
+import re
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -27,6 +29,14 @@ MANIPULATION_MODES: MappingProxyType[str, float] = MappingProxyType({"lift": 1.0
 """Manipulation modes and their default workload factors (workload = mass x factor)."""
 
 HANDS = ("right", "left")
+COLOUR_PATTERN = re.compile(r"^#[0-9a-fA-F]{6}$")
+FALLBACK_COLOURS = ("#9467bd", "#17becf", "#e377c2", "#bcbd22", "#ff7f0e", "#7f7f7f")
+"""Colours of types whose file gives none, chosen by a stable hash of the type name."""
+
+
+def fallback_colour(type_name: str) -> str:
+    """A stable colour (``#rrggbb``) for a type whose file names none."""
+    return FALLBACK_COLOURS[zlib.crc32(type_name.encode()) % len(FALLBACK_COLOURS)]
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,6 +88,7 @@ class ObjectType:
         range: default farthest displacement from where the object stands (m).
         workload_factor: workload per kg of mass (dimensionless multiplier).
         grasps: the grasps, with rotational copies already expanded.
+        colour: ``#rrggbb`` used by every view (top-down map and 3-D).
         source: the file it was read from.
     """
 
@@ -90,6 +101,7 @@ class ObjectType:
     workload_factor: float
     grasps: tuple[GraspSpec, ...]
     description: str = ""
+    colour: str = FALLBACK_COLOURS[0]
     source: Path | None = None
 
     @property
@@ -209,7 +221,7 @@ def load_object_type(path: Path) -> ObjectType:
     reader = FieldReader(path, data)
     reader.check_keys(
         ["format", "type", "shape", "mass", "manipulation", "range", "grasps"],
-        ["description", "size", "radius", "height", "parts", "workload_factor"],
+        ["description", "size", "radius", "height", "parts", "workload_factor", "colour"],
     )
     fmt = reader.string("format")
     if fmt is not None and fmt != OBJECT_FORMAT:
@@ -225,6 +237,7 @@ def load_object_type(path: Path) -> ObjectType:
         "workload_factor", default=MANIPULATION_MODES.get(mode or "", 1.0), minimum=0.0
     )
     description = reader.string("description", required=False, default="")
+    colour = reader.string("colour", required=False, pattern=COLOUR_PATTERN)
     parts = _read_parts(reader, shape) if shape is not None else ()
     grasps = _read_grasps(reader)
     reader.raise_if_problems()
@@ -238,6 +251,7 @@ def load_object_type(path: Path) -> ObjectType:
         workload_factor=factor,  # type: ignore[arg-type]
         grasps=grasps,
         description=description or "",
+        colour=(colour or fallback_colour(name or path.stem)).lower(),
         source=path,
     )
 

@@ -15,7 +15,8 @@ above the floor in that posture::
       right: {link: RLEG_LINK5, sole: [0.015, -0.02, -0.105], size: [0.24, 0.14]}
       left: {link: LLEG_LINK5, sole: [0.015, 0.02, -0.105], size: [0.24, 0.14]}
     hands:
-      right: {link: RARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: RHAND_JOINT0}
+      right: {link: RARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: RHAND_JOINT0,
+              approach: [1.0, 0.0, 0.0]}       # optional: tool axis the palm closes along
       left: {link: LARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: LHAND_JOINT0}
     nominal_posture: {RLEG_JOINT2: -0.4538, ...}   # rad (m for prismatic joints)
 
@@ -91,12 +92,15 @@ class FootSpec:
 class HandSpec:
     """A hand: its ``link``, the grasp centre ``tool`` (m, link frame), its gripper joint.
 
-    gripper_joint is ``None`` for a hand without one.
+    gripper_joint is ``None`` for a hand without one. approach: the unit axis of the tool
+    frame (= the link frame's axes) along which the palm closes on a grasped object; a
+    grasp's ``approach`` direction is matched to it. Optional in the file, default +x.
     """
 
     link: str
     tool: tuple[float, float, float]
     gripper_joint: str | None
+    approach: tuple[float, float, float] = (1.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -226,7 +230,7 @@ def load_robot_description(path: Path, *, allowed_roots: Sequence[Path]) -> Robo
     for side in SIDES:
         where = f"hands.{side}"
         hand = check.mapping(hands_data[side], where, required=("link", "tool"),
-                             optional=("gripper_joint",))
+                             optional=("gripper_joint", "approach"))
         gripper = hand.get("gripper_joint")
         if gripper is not None:
             gripper = check.string(gripper, f"{where}.gripper_joint")
@@ -234,10 +238,19 @@ def load_robot_description(path: Path, *, allowed_roots: Sequence[Path]) -> Robo
                 raise check.error(f"{where}.gripper_joint",
                                   f"{gripper!r} is not an actuated joint of {urdf_path.name}",
                                   expected="a revolute or prismatic joint of the URDF")
+        approach = (1.0, 0.0, 0.0)
+        if "approach" in hand:
+            axis = check.vector(hand["approach"], f"{where}.approach", 3)
+            norm = math.sqrt(sum(a * a for a in axis))
+            if norm < 1e-9:
+                raise check.error(f"{where}.approach", "zero vector",
+                                  expected="a non-zero direction [ax, ay, az]")
+            approach = (axis[0] / norm, axis[1] / norm, axis[2] / norm)
         hands[side] = HandSpec(
             link=link_name(hand["link"], f"{where}.link"),
             tool=check.vector(hand["tool"], f"{where}.tool", 3),
             gripper_joint=gripper,
+            approach=approach,
         )
 
     footprint = check.vector(top["footprint"], "footprint", 2, positive=True)

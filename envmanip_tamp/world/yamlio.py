@@ -288,7 +288,8 @@ class FieldReader:
             self.add(key, f"unknown value '{value}'", f"one of {', '.join(choices)}")
             return None
         if pattern is not None and not pattern.match(value):
-            self.add(key, f"invalid name '{value}'", f"a name matching {pattern.pattern}")
+            kind = "name" if pattern is NAME_PATTERN else "value"
+            self.add(key, f"invalid {kind} '{value}'", f"a {kind} matching {pattern.pattern}")
             return None
         return value
 

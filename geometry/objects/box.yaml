@@ -5,6 +5,7 @@ description: box, 0.40 x 0.30 m, 0.30 m high; lifted by two opposite faces
 shape: box
 size: [0.40, 0.30, 0.30]
 mass: 4.0
+colour: "#8c564b"
 manipulation: lift
 range: 1.5
 grasps:

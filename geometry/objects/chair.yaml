@@ -7,6 +7,7 @@ description: chair, 0.45 m square seat at 0.45 m, backrest to 0.90 m; pushed by 
 shape: box
 size: [0.45, 0.45, 0.90]
 mass: 5.0
+colour: "#d62728"
 manipulation: push
 range: 1.5
 parts:

@@ -6,6 +6,7 @@ description: table, 1.20 x 0.60 m top at 0.72 m; pushed by the edge of a long si
 shape: box
 size: [1.20, 0.60, 0.72]
 mass: 15.0
+colour: "#4e9a3a"
 manipulation: push
 range: 1.0
 parts:

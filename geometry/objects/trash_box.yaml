@@ -7,6 +7,7 @@ shape: cylinder
 radius: 0.17
 height: 0.40
 mass: 2.0
+colour: "#1f77b4"
 manipulation: lift
 range: 1.5
 grasps:

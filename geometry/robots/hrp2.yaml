@@ -15,9 +15,11 @@ feet:
   right: {link: RLEG_LINK5, sole: [0.015, -0.02, -0.105], size: [0.24, 0.14]}
   left: {link: LLEG_LINK5, sole: [0.015, 0.02, -0.105], size: [0.24, 0.14]}
 hands:
-  # Grasp centre between the palm and the finger, in the wrist-pitch link frame.
-  right: {link: RARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: RHAND_JOINT0}
-  left: {link: LARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: LHAND_JOINT0}
+  # Grasp centre between the palm and the finger, in the wrist-pitch link frame. The palm
+  # plate lies behind it (x = -0.04) and the finger in front (x = +0.055), so the palm closes
+  # on an object along the link's +x axis: that is the hand's approach axis.
+  right: {link: RARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: RHAND_JOINT0, approach: [1.0, 0.0, 0.0]}
+  left: {link: LARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: LHAND_JOINT0, approach: [1.0, 0.0, 0.0]}
 # Bent-knee standing (HRP-2's "half sitting" legs: hip -26, knee 50, ankle -24 deg): soles flat
 # and level, the centre of mass above the feet; arms hanging, forearms 10 deg forward.
 nominal_posture:

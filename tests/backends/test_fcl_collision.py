@@ -10,12 +10,8 @@ import numpy as np
 import pytest
 
 from envmanip_tamp.backends import BOUNDS, FLOOR
-from envmanip_tamp.backends.fcl_collision import (
-    FLOOR_PENETRATION,
-    FclCollisionWorld,
-    LinkGeometry,
-    read_urdf_collisions,
-)
+from envmanip_tamp.backends.fcl_collision import FLOOR_PENETRATION, FclCollisionWorld
+from envmanip_tamp.backends.urdf_collision import LinkGeometry, read_urdf_collisions
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.world.shapes import Pose2D
 
@@ -78,6 +74,24 @@ def test_objects_move_and_can_be_treated_as_absent(world, clutter_scene):
     assert world.footprint_collides(spot) and world.footprint_collides(Pose2D(3.0, 1.0, 0.0))
     with pytest.raises(KeyError):
         world.set_object_pose("wall_mid", spot)
+
+
+def test_saved_restores_poses_and_absent_objects(world, clutter_scene, pin_robot):
+    crate = clutter_scene.movable_named("crate_1")
+    spot = Pose2D(1.0, 1.6, 0.2)
+    world.remove_object("chair_2")
+    with world.saved():
+        world.set_object_pose("crate_1", spot)
+        world.set_object_transform("bin_1", (0.95, 0.8, 0.75), (0.0, 0.0, 0.0, 1.0))
+        world.remove_object("wall_mid")
+        world.restore_object("chair_2")
+        assert world.footprint_collisions(spot) == ["crate_1"]
+    assert world.object_pose("crate_1") == crate.pose
+    assert world.footprint_collisions(crate.pose) == ["crate_1"] and not world.footprint_collides(spot)
+    assert world.absent == {"chair_2"}
+    assert world.footprint_collisions(Pose2D(3.0, 1.0, 0.0)) == ["wall_mid"]
+    q = pin_robot.nominal_configuration(clutter_scene.start.as_tuple())
+    assert world.robot_collisions(q) == []  # the trash box is back on the floor
 
 
 def test_object_footprint_queries(world, clutter_scene):

@@ -24,7 +24,8 @@ def world(clutter_scene):
 
 
 def close(a: Pose2D, b: Pose2D, tol: float = 1e-5) -> bool:
-    return abs(a.x - b.x) < tol and abs(a.y - b.y) < tol and abs(math.remainder(a.yaw - b.yaw, math.tau)) < tol
+    turn = math.remainder(a.yaw - b.yaw, math.tau)
+    return abs(a.x - b.x) < tol and abs(a.y - b.y) < tol and abs(turn) < tol
 
 
 def test_build_places_everything_as_the_scene_says(world, clutter_scene):

@@ -7,6 +7,8 @@ import itertools
 
 import numpy as np
 import pytest
+
+from envmanip_tamp.world.object_types import fallback_colour
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.image import imread
@@ -15,12 +17,10 @@ from envmanip_tamp.errors import InputError
 from envmanip_tamp.plan import Metrics, Plan
 from envmanip_tamp.plan.labels import LABEL_ZORDER
 from envmanip_tamp.plan.render import (
-    TYPE_COLOURS,
     draw_scene,
     render_3d,
     render_top_down,
     top_down_figure,
-    type_colour,
 )
 
 
@@ -169,9 +169,10 @@ def test_draw_scene_on_any_axes(clutter):
     assert {t.get_text() for t in ax.texts} - {""} == {"start", "goal"}  # "" are arrows
 
 
-def test_type_colours():
-    assert type_colour("chair") == TYPE_COLOURS["chair"]
-    assert type_colour("sofa") == type_colour("sofa") and type_colour("sofa") not in TYPE_COLOURS.values()
+def test_type_colours_come_from_the_type_files(clutter):
+    colours = {obj.type.name: obj.type.colour for obj in clutter.movable}
+    assert colours["chair"] == "#d62728" and colours["trash_box"] == "#1f77b4"
+    assert fallback_colour("sofa") == fallback_colour("sofa")
 
 
 # --- 3-D ------------------------------------------------------------------------------------
