@@ -19,12 +19,13 @@
 #
 # The trap: the chair must leave door_1. The closest pose to where it stands that
 # is clear of the walk so far (the approach along K, 0.62 m wide) and of the
-# doorway it vacates is inside passage C, just north of door_1 (about 0.9 m
+# doorway it vacates is inside passage C, just north of door_1 (about 0.8 m
 # away): it blocks the later walk C -> door_2. K itself has no room beside the
 # walk. A planner keeping only the current corridor free puts it there and then
 # has no way on (or must displace it again). The right place is off every later
-# corridor: the alcove south of K (x 2.8..3.4, y 0.55..1.2; chair at about
-# (3.1, 0.9), 1.2 m from where it stood) or, farther, the north room beside door_2.
+# corridor: the alcove south of K (x 2.75..3.45, y 0.45..1.2; chair at about
+# (3.1, 0.85), 1.2 m from where it stood), the only such place within the
+# chair's 1.5 m range (it is dragged back west along K and into the alcove).
 #
 # Expected: solvable under every cost; red_chair_1 displaced exactly once, to a
 # pose intersecting no later walking path (in particular not inside passage C).
@@ -54,9 +55,9 @@ fixed:
   - {name: wall_h, shape: box, size: [3.9, 0.1, 2.0], pose: [2.05, 2.35, 0.0]}
   # corridor K (x 2.6..4.0, y 1.2..2.1) with the alcove in its south side
   - {name: cabinet_k_north, shape: box, size: [1.4, 0.2, 1.2], pose: [3.3, 2.2, 0.0]}
-  - {name: cabinet_k_south_w, shape: box, size: [0.2, 1.1, 1.2], pose: [2.7, 0.65, 0.0]}
-  - {name: cabinet_k_south_m, shape: box, size: [0.6, 0.45, 1.2], pose: [3.1, 0.325, 0.0]}
-  - {name: cabinet_k_south_e, shape: box, size: [0.6, 1.1, 1.2], pose: [3.7, 0.65, 0.0]}
+  - {name: cabinet_k_south_w, shape: box, size: [0.15, 1.1, 1.2], pose: [2.675, 0.65, 0.0]}
+  - {name: cabinet_k_south_m, shape: box, size: [0.7, 0.35, 1.2], pose: [3.1, 0.275, 0.0]}
+  - {name: cabinet_k_south_e, shape: box, size: [0.55, 1.1, 1.2], pose: [3.725, 0.65, 0.0]}
   # furniture in the rooms
   - {name: desk_south, shape: box, size: [1.2, 0.6, 0.72], pose: [1.2, 2.0, 0.0]}
   - {name: desk_north, shape: box, size: [1.6, 0.7, 0.72], pose: [2.4, 5.55, 0.0]}

@@ -4,15 +4,16 @@
 #
 # Layout (x east, y north; 10 m x 8 m, walls 0.1 m thick):
 #
-#   y=8 +-----------------------------------+--------------------------+
-#       |  west room (start side)      [T]=gap_T (0.6) in wall V: trash 7 |
-#       |                        +-cap--+   |              green 6       |
-#       |  bench                 |      |   |  hall     pillar   table 9 |
-#       |  desk+chair 1  shelf   |aisle |   V         (table 8 covers    |
-#       |  trash 4       row R   |      |  [8] the 1.0 m opening in V)  |
-#       |                        |      |   |      +--------------------+
-#       |  START  ->  [A]=gap_A  | -> [B]=door_B  ->  [D3] GOAL ROOM    |
-#   y=0 +-----------------------------------+------+--------------------+
+#   y=8 +------------------------------+-----------------------------------+
+#       | bookshelf                    T blue_trash_box_7 in gap_T  green_6 |
+#       |                  +--cap---+  |           pillar                  |
+#       |    lab bench     |        |  8 table_8 over the       table_9    |
+#       | desk  chair_1    | aisle  |  |  opening in V            desk     |
+#       | trash_4   shelf  |        |  |             +---------------------+
+#       |           row R  |        |  |             |                     |
+#       |  START ->        A box_5  B red_chair_2 -> 3 red_chair_3   GOAL  |
+#   y=0 +------------------------------+-------------+---------------------+
+#       x=0               x=4.2     x=5.45          x=7.55                x=10
 #
 # Every route ends through door_3 (0.9 m, x = 7.55, y 1.05..1.95) of the goal
 # room, blocked by red_chair_3. To reach the hall in front of it from the west
@@ -20,14 +21,14 @@
 #   P1 short, direct (~7.5 m): gap_A (0.6 m, between the two parts of shelf row
 #      R) blocked by brown_box_5, then the aisle between R and wall V, then
 #      door_B (0.9 m) in V blocked by red_chair_2: two objects in series.
-#   P2 long detour (~15 m): north across the west room, gap_T (0.6 m) in V near
+#   P2 long detour (~16 m): north across the west room, gap_T (0.6 m) in V near
 #      the north wall, blocked by blue_trash_box_7, then south across the hall.
 #   P3 through gap_A (brown_box_5), north up the aisle, then the 1.0 m opening in
 #      V at y 4.6..5.6 covered by table_8 (heavy, workload 9), then the hall.
 # So the only ways are {brown_box_5, red_chair_2, red_chair_3} (workload
 # 4 + 3 + 3 = 10, shortest walk), {blue_trash_box_7, red_chair_3} (2 + 3 = 5,
-# about 7 m longer walk) and {brown_box_5, table_8, red_chair_3} (16, longer than
-# P1): P3 is strictly worse than the optimum under both costs.
+# about 8 m longer walk) and {brown_box_5, table_8, red_chair_3} (16, ~12.3 m):
+# P3 is strictly worse than the optimum under both costs.
 # red_chair_1, blue_trash_box_4, green_trash_box_6 and table_9 are clutter off
 # every route.
 #
@@ -35,10 +36,10 @@
 #   --cost distance: displaces {brown_box_5, red_chair_2, red_chair_3}, in that order.
 #   --cost workload: displaces {blue_trash_box_7, red_chair_3}, in that order.
 #   --cost objects : {blue_trash_box_7, red_chair_3} (2 displacements).
-# Free places off the corridors exist for each: brown_box_5 in the west room south
-# of gap_A or in the aisle, red_chair_2 in the aisle north of door_B or in the
-# hall, red_chair_3 in the goal room's north-west corner, blue_trash_box_7 in the
-# west room's north-east corner or the hall's north-west corner.
+# Each displaced object has hundreds of free poses within its range, clear of the
+# route's corridor (0.62 m wide) and of everything else, the nearest 0.5-0.6 m
+# away: brown_box_5 beside gap_A (west room or aisle), red_chair_2 beside door_B,
+# red_chair_3 beside door_3 (hall or goal room), blue_trash_box_7 beside gap_T.
 format: envmanip-scene/1
 name: paper_lab
 description: >-

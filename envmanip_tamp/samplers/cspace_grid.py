@@ -16,15 +16,22 @@ The grid is built in one of two ways:
   keeps ``clearance`` from obstacles passes through free cells only. No grid path here
   *proves* that no such walking path exists: this is how "unsolvable" is proven.
 
-Building a grid costs one FFT convolution per heading bin (about 7 ms for a 10 m x
-8 m floor at 2 cm on this machine).
+The floor beyond ``lower``-``upper`` is an obstacle in both modes. Building a grid costs one
+FFT convolution per heading bin; a rectangle turned by pi covers the same floor, so with an even
+number of bins only half of them are computed (a 10 m x 8 m floor at 2 cm and 64 bins: about
+0.2 s optimistic, 0.3 s conservative, plus about 0.3 s to label its components once).
+
+`ClearanceField` is the cheap companion used by the walking-path sampler: a distance transform
+of the floor raster that bounds every point's distance to the obstacles from below and above,
+so that most validity checks of the robot's footprint are decided without a collision query
+(`FootprintFilter`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
@@ -83,13 +90,23 @@ class GridSpec:
 
 
 def rasterise(
-    footprints: Iterable[Footprint], spec: GridSpec, inflate: float = 0.0
+    footprints: Iterable[Footprint],
+    spec: GridSpec,
+    inflate: float = 0.0,
+    bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
 ) -> np.ndarray:
     """A boolean (nx, ny) floor raster: cells whose centre lies within ``inflate`` (m,
-    may be negative) of a footprint."""
+    may be negative) of a footprint, or, with ``bounds`` ``(lower, upper)``, within
+    ``inflate`` of the floor outside that rectangle (strictly outside for ``inflate`` <= 0)."""
     nx, ny = spec.shape
     xs, ys = spec.cell_centres()
     raster = np.zeros((nx, ny), dtype=bool)
+    if bounds is not None:
+        (bx0, by0), (bx1, by1) = bounds
+        d = max(inflate, 0.0)
+        out_x = (xs < bx0 + d) | (xs > bx1 - d) if d > 0 else (xs < bx0) | (xs > bx1)
+        out_y = (ys < by0 + d) | (ys > by1 - d) if d > 0 else (ys < by0) | (ys > by1)
+        raster |= out_x[:, None] | out_y[None, :]
     margin = max(inflate, 0.0) + spec.resolution
     for fp in footprints:
         xmin, ymin, xmax, ymax = fp.bounds()
@@ -163,20 +180,50 @@ class ConfigurationGrid:
     clearance: float
     """Conservative: clearance (m) every grid path keeps. Optimistic: the clearance of
     walking paths for which the grid is complete (none missed)."""
+    _memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def is_free(self, pose: Pose2D) -> bool:
         return bool(self.free[self.spec.index_of(pose)])
 
+    def _raw_labels(self) -> tuple[np.ndarray, np.ndarray]:
+        if "labels" not in self._memo:
+            self._memo["labels"] = _label_wrapped(self.free)
+        return self._memo["labels"]
+
     def components(self) -> np.ndarray:
         """Connected-component labels (0 = blocked), headings wrapping around."""
-        return _label_wrapped(self.free)
+        labels, roots = self._raw_labels()
+        return roots[labels]
+
+    def label_of(self, pose: Pose2D) -> int:
+        """The component label of the cell of ``pose`` (0 if blocked)."""
+        labels, roots = self._raw_labels()
+        return int(roots[labels[self.spec.index_of(pose)]])
 
     def connected(self, a: Pose2D, b: Pose2D | Sequence[Pose2D]) -> bool:
         """True if cell(a) and (any of) cell(b) are free and connected."""
-        labels = self.components()
-        la = labels[self.spec.index_of(a)]
+        la = self.label_of(a)
         targets = [b] if isinstance(b, Pose2D) else list(b)
-        return bool(la) and any(labels[self.spec.index_of(t)] == la for t in targets)
+        return bool(la) and any(self.label_of(t) == la for t in targets)
+
+    def cells_near(self, x: float, y: float, radius: float) -> np.ndarray:
+        """A boolean (nx, ny) mask of the cells whose closure comes within ``radius`` (m) of
+        the point ``(x, y)``: every pose whose position is that close lies in one of them."""
+        xs, ys = self.spec.cell_centres()
+        half = self.spec.resolution / 2.0
+        dx = np.maximum(np.abs(xs - x) - half, 0.0)
+        dy = np.maximum(np.abs(ys - y) - half, 0.0)
+        return dx[:, None] ** 2 + dy[None, :] ** 2 <= radius ** 2
+
+    def labels_in(self, cells: np.ndarray) -> set[int]:
+        """Component labels of the free cells in a cell mask: (nx, ny) for every heading, or
+        (headings, nx, ny)."""
+        labels, roots = self._raw_labels()
+        if cells.ndim == 2:
+            found = np.unique(labels[:, cells])
+        else:
+            found = np.unique(labels[cells])
+        return {int(v) for v in np.unique(roots[found]) if v}
 
 
 def build_grid(
@@ -213,26 +260,34 @@ def build_grid(
         obstacle_inflate = 0.0
         foot_inflate = 0.0
         guaranteed = half_diag + foot_radius * spec.heading_step / 2.0
-    raster = rasterise(obstacles, spec, obstacle_inflate)
+    # beyond the floor rectangle is obstacle: the cells whose centres lie outside it (the
+    # last row may straddle ``upper``), and a ring of padding cells
+    raster = rasterise(obstacles, spec, obstacle_inflate, bounds=(spec.lower, spec.upper))
     nx, ny = spec.shape
     free = np.empty((spec.headings, nx, ny), dtype=bool)
-    # beyond the floor rectangle is obstacle: pad with a ring of occupied cells
     pad = int(math.ceil((foot_radius + foot_inflate) / spec.resolution)) + 2
     padded = np.pad(raster, pad, constant_values=True).astype(np.float32)
-    for h in range(spec.headings):
+    # a rectangle turned by pi is itself: bins h and h + headings/2 are equal
+    half = spec.headings // 2 if spec.headings % 2 == 0 else spec.headings
+    for h in range(half):
         kernel = _footprint_kernel(length, width, spec, h, foot_inflate, mode == "conservative")
         hits = fftconvolve(padded, kernel[::-1, ::-1].astype(np.float32), mode="same")
         free[h] = hits[pad:pad + nx, pad:pad + ny] < 0.5
+    if half < spec.headings:
+        free[half:] = free[:half]
     return ConfigurationGrid(spec, free, mode, guaranteed)
 
 
-def _label_wrapped(free: np.ndarray) -> np.ndarray:
+def _label_wrapped(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Labels of the free cells (8-connected within a heading bin, bins adjacent, wrapping
+    around) as raw labels and the map ``roots`` from a raw label to its component's label."""
     structure = np.zeros((3, 3, 3), dtype=bool)
     structure[1] = True  # 8-connected within a heading bin
     structure[0, 1, 1] = structure[2, 1, 1] = True  # same cell, adjacent bins
     labels, n = ndimage.label(free, structure=structure)
+    roots = np.arange(n + 1)
     if n == 0 or free.shape[0] < 2:
-        return labels
+        return labels, roots
     # join labels across the wrap from the last heading bin to the first
     first, last = labels[0], labels[-1]
     both = (first > 0) & (last > 0)
@@ -249,4 +304,4 @@ def _label_wrapped(free: np.ndarray) -> np.ndarray:
         if ra != rb:
             parent[max(ra, rb)] = min(ra, rb)
     roots = np.array([find(i) for i in range(n + 1)])
-    return roots[labels]
+    return labels, roots
