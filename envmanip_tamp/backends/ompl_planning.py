@@ -109,10 +109,29 @@ SE2_PLANNERS: dict[str, PlannerInfo] = {
     "informedrrtstar": PlannerInfo("informedrrtstar", og.InformedRRTstar, True,
                                    "RRT* sampling the informed ellipse once a path is known"),
     "bitstar": PlannerInfo("bitstar", og.BITstar, True, "batch informed trees (BIT*)"),
-    "prmstar": PlannerInfo("prmstar", og.PRMstar, True, "asymptotically optimal PRM*"),
     "aorrtc": PlannerInfo("aorrtc", og.AORRTC, True, "asymptotically optimal RRT-Connect (AORRTC)"),
 }
-"""The path planners `plan_se2` knows, by name."""
+"""The path planners `plan_se2` knows, by name. Planners that grow their roadmap in a thread of
+their own (OMPL's PRM family) are left out: their thread calls the Python validity checker
+while the planning thread holds the GIL and OMPL's roadmap lock, which can deadlock."""
+
+
+def _shortcut(simplifier: og.PathSimplifier, path: og.PathGeometric, _time_s: float) -> None:
+    simplifier.reduceVertices(path)
+    simplifier.partialShortcutPath(path)
+    simplifier.partialShortcutPath(path)
+    simplifier.reduceVertices(path)
+
+
+SIMPLIFIERS: dict[str, Callable[[og.PathSimplifier, og.PathGeometric, float], object]] = {
+    "none": lambda simplifier, path, time_s: None,
+    "shortcut": _shortcut,
+    "full": lambda simplifier, path, time_s: simplifier.simplify(path, time_s),
+}
+"""Path simplifications by name. "shortcut": OMPL's vertex reduction and two rounds of
+partial shortcuts (a few ms; within a few per cent of "full"); "full": OMPL's complete
+``simplify`` (shortcuts, B-spline smoothing, vertex reduction until no progress; tens of ms);
+"none": the planner's path as it is. Each ends by itself (no clock), so it is reproducible."""
 
 
 def planner_info(name: str) -> PlannerInfo:
@@ -137,7 +156,8 @@ class SE2Plan:
         goal_index: which of the goal poses the path ends at (-1 without a path).
         planner: the planner's registry name.
         plan_time_s, simplify_time_s: wall-clock seconds spent planning and simplifying.
-        checks: validity checks made (planning and simplification).
+        checks: validity checks made (planning and simplification), counting a call of
+            ``motion_valid`` as one.
     """
 
     status: str
@@ -180,8 +200,9 @@ def plan_se2(
     validity_resolution_m: float = 0.02,
     heading_weight_m: float = 0.5,
     range_m: float | None = None,
-    simplify: bool = True,
+    simplify: str = "shortcut",
     simplify_time_s: float = 0.25,
+    motion_valid: Callable[[SE2Pose, SE2Pose], bool] | None = None,
 ) -> SE2Plan:
     """Plan a collision-free SE(2) path from ``start`` to any of ``goals``.
 
@@ -200,13 +221,21 @@ def plan_se2(
             motion (see the module docstring).
         heading_weight_m: metres one radian of turning counts in SE(2) distances.
         range_m: the planner's extension step (m, SE(2) distance); None for OMPL's default.
-        simplify: shortcut and smooth the path with OMPL's PathSimplifier.
-        simplify_time_s: wall-clock cap (s) on simplification; it normally ends by itself.
+        simplify: a name in `SIMPLIFIERS`: how OMPL's PathSimplifier shortens the path.
+        simplify_time_s: wall-clock cap (s) on the "full" simplification (it normally ends by
+            itself; hitting the cap makes the result depend on the machine's speed).
+        motion_valid: optional ``motion_valid(a, b)``: whether the straight SE(2) motion
+            between poses ``a`` and ``b`` (heading turning the short way; ``a`` is known to be
+            valid) is valid, checked at least as finely as ``validity_resolution_m``. It
+            replaces OMPL's pose-by-pose motion checks (one Python call a motion instead of
+            one a pose) and must agree with ``is_valid``; see `interpolate_se2`.
 
     Returns:
         An `SE2Plan`; ``plan.path`` is None unless a path was found.
     """
     info = planner_info(planner)
+    if simplify not in SIMPLIFIERS:
+        raise ValueError(f"unknown path simplification {simplify!r}; known: {', '.join(SIMPLIFIERS)}")
     if validity_resolution_m <= 0 or heading_weight_m <= 0:
         raise ValueError("validity_resolution_m and heading_weight_m must be > 0")
     goal_array = np.array([[float(g[0]), float(g[1]), _wrap(g[2])] for g in goals], dtype=float).reshape(-1, 3)
@@ -214,6 +243,7 @@ def plan_se2(
         raise ValueError("plan_se2 needs at least one goal pose")
     sx, sy, syaw = float(start[0]), float(start[1]), _wrap(start[2])
     checks = 0
+    motions = 0
 
     def checked(x: float, y: float, yaw: float) -> bool:
         nonlocal checks
@@ -229,13 +259,48 @@ def plan_se2(
     if not valid_goals:
         return fail("invalid goal")
     _ensure_seeded()
-    return _solve(info, checked, (sx, sy, syaw), goal_array, valid_goals, bounds, time_limit_s, max_checks,
-                  validity_resolution_m, heading_weight_m, range_m, simplify, simplify_time_s, lambda: checks)
+    batch = None
+    if motion_valid is not None:
+        def batch(a: SE2Pose, b: SE2Pose) -> bool:
+            nonlocal motions
+            motions += 1
+            return bool(motion_valid(a, b))
+
+    return _solve(info, checked, batch, (sx, sy, syaw), goal_array, valid_goals, bounds, time_limit_s,
+                  max_checks, validity_resolution_m, heading_weight_m, range_m, simplify, simplify_time_s,
+                  lambda: checks + motions)
+
+
+class _CallableMotionValidator(ob.MotionValidator):
+    """An OMPL motion validator calling ``motion_valid(a, b)`` with the poses as tuples."""
+
+    def __init__(self, si: ob.SpaceInformation, motion_valid: Callable[[SE2Pose, SE2Pose], bool]) -> None:
+        super().__init__(si)
+        self._motion_valid = motion_valid
+
+    def checkMotion(self, a: ob.State, b: ob.State) -> bool:  # noqa: N802 (OMPL's name)
+        return self._motion_valid((a.getX(), a.getY(), a.getYaw()), (b.getX(), b.getY(), b.getYaw()))
+
+
+def interpolate_se2(a: Sequence[float], b: Sequence[float], resolution: float, heading_weight: float) -> np.ndarray:
+    """The (n, 3) poses of the straight SE(2) motion from ``a`` to ``b`` (heading turning the
+    short way), ``a`` excluded and ``b`` included, ``n = ceil(distance / resolution)`` (at
+    least 1) with ``distance = |dxy| + heading_weight |dyaw|`` (m). Yaw is in [-pi, pi)."""
+    dx, dy = float(b[0]) - float(a[0]), float(b[1]) - float(a[1])
+    dyaw = _wrap(float(b[2]) - float(a[2]))
+    n = max(1, math.ceil((math.hypot(dx, dy) + heading_weight * abs(dyaw)) / resolution - 1e-9))
+    t = np.arange(1, n + 1, dtype=float) / n
+    out = np.empty((n, 3))
+    out[:, 0] = float(a[0]) + t * dx
+    out[:, 1] = float(a[1]) + t * dy
+    out[:, 2] = (float(a[2]) + t * dyaw + math.pi) % (2.0 * math.pi) - math.pi
+    return out
 
 
 def _solve(
     info: PlannerInfo,
     checked: Callable[[float, float, float], bool],
+    batch: Callable[[SE2Pose, SE2Pose], bool] | None,
     start: SE2Pose,
     goal_array: np.ndarray,
     valid_goals: list[int],
@@ -245,7 +310,7 @@ def _solve(
     resolution: float,
     heading_weight: float,
     range_m: float | None,
-    simplify: bool,
+    simplify: str,
     simplify_time_s: float,
     count: Callable[[], int],
 ) -> SE2Plan:
@@ -262,6 +327,10 @@ def _solve(
     si = ob.SpaceInformation(space)
     si.setStateValidityChecker(lambda s: checked(s.getX(), s.getY(), s.getYaw()))
     si.setStateValidityCheckingResolution(min(1.0, resolution / space.getMaximumExtent()))
+    validator = None
+    if batch is not None:
+        validator = _CallableMotionValidator(si, batch)
+        si.setMotionValidator(validator)
     si.setup()
 
     pdef = ob.ProblemDefinition(si)
@@ -301,10 +370,9 @@ def _solve(
     path = pdef.getSolutionPath()
     raw = _path_array(path)
     simplify_time = 0.0
-    if simplify and path.getStateCount() > 2:
+    if simplify != "none" and path.getStateCount() > 2:
         t1 = time.perf_counter()
-        simplifier = og.PathSimplifier(si, goal)
-        simplifier.simplify(path, float(simplify_time_s))
+        SIMPLIFIERS[simplify](og.PathSimplifier(si, goal), path, float(simplify_time_s))
         simplify_time = time.perf_counter() - t1
         result = _path_array(path)
     else:

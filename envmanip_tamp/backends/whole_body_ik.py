@@ -3,7 +3,9 @@
 The robot stands with both soles fixed on the floor; one or both hands go to grasp points.
 Every iteration linearises the tasks and constraints at the current configuration ``q`` and
 solves for a tangent step ``dq`` (length ``nv``: the free-flyer's 6 then the joints), which
-is integrated with ``pinocchio.integrate``::
+is integrated with ``pinocchio.integrate``. The QP's variables are the free-flyer and the
+joints that move a tasked hand or a sole (:attr:`IkProblem.variables`); the others (head,
+grippers, an untasked arm) keep their seed values::
 
     minimise   sum_hands  w_pos |J_p dq + e_p|^2  +  w_rot |J_r dq - r|^2
              + w_post |dq_j - (q_nom - q)_j|^2  +  damping |dq|^2
@@ -26,10 +28,12 @@ is integrated with ``pinocchio.integrate``::
 - limits and trust region: a box on ``q + dq`` (exact for revolute joints) intersected with a
   step bound.
 
-The QP is built as an inspectable :class:`IkQP` by :func:`build_ik_qp` and solved by
-:func:`solve_qp` in one place. :func:`solve_ik` runs the loop and reports which constraints
-held the result back, so that callers can tell "unreachable" from "unbalanced" and "joint
-limit" (:func:`diagnose` re-solves with one constraint family relaxed).
+The QP is built as an inspectable :class:`~envmanip_tamp.backends.ik_qp.IkQP` by
+:func:`build_ik_qp` and solved by :func:`~envmanip_tamp.backends.ik_qp.solve_qp` in one place
+(:mod:`envmanip_tamp.backends.ik_qp`); the task linearisations are in
+:mod:`envmanip_tamp.backends.ik_tasks`. :func:`solve_ik` runs a trust-region loop over such steps and
+reports which constraints held the result back; :func:`diagnose` tells "unreachable" from
+"unbalanced" and "joint limit" by re-solving with one constraint family relaxed.
 
 Units: m, rad; weights are per m^2 (position) or per rad^2 (angles).
 """
@@ -41,14 +45,37 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
-import clarabel
 import numpy as np
 import pinocchio as pin
-import scipy.sparse as sp
 
+from envmanip_tamp.backends.ik_qp import (
+    Cone,
+    IkQP,
+    QpLayout,
+    QpSolution,
+    QpWorkspace,
+    SparsityPattern,
+    dense_to_csc,
+    solve_qp,
+)
+from envmanip_tamp.backends.ik_tasks import (
+    Kinematics,
+    approach_axis,
+    approach_axis_jacobian,
+    approach_rows,
+    kinematics,
+    polygon_halfplanes,
+    sole_error,
+)
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot, polygon_margin
 
-_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+__all__ = [
+    "Cone", "HandTask", "IkProblem", "IkQP", "IkResult", "IkSettings", "Kinematics", "QpSolution",
+    "QpWorkspace",
+    "approach_axis", "approach_axis_jacobian", "approach_rows", "build_ik_qp", "diagnose",
+    "kinematics", "polygon_halfplanes", "sole_error", "solve_ik", "solve_qp", "standing_problem",
+    "supporting_joints",
+]
 
 
 # --- problem statement -----------------------------------------------------------------------
@@ -76,12 +103,17 @@ class IkSettings:
     angle accepted (rad). sole_tolerance: sole position error accepted (m; rad for its tilt).
     margin: CoM distance inside the support polygon required (m). margin_boost: extra margin
     asked of the linearised constraint so the nonlinear result keeps ``margin`` (m).
-    max_iterations: QP steps per solve. step: trust region on every joint and base rotation
-    (rad). base_step: on the base translation (m). task_step: longest hand error corrected
-    per step (m); angle_step: largest rotation asked per step (rad); balance_step: largest
-    CoM recovery asked per step (m). All four scale with the trust radius, which a rejected
-    step multiplies by ``shrink`` and an accepted one by ``grow`` (at most 1); below
-    ``min_radius`` the solve stops. stall_iterations: stop after this many accepted steps
+    w_position (per m^2), w_rotation (per rad^2), w_posture (per rad^2), damping: the cost
+    weights. max_iterations: QP steps per solve.
+
+    Trust region: step bounds every joint's step (rad); leg_step the joints that move only a
+    sole (rad), base_turn_step the base rotation (rad), base_step its translation (m): the
+    legs and base carry the soles' equality constraints through a long lever, so their
+    steps stay small. task_step: longest hand error corrected per step (m); angle_step:
+    largest rotation asked per step (rad); balance_step: largest CoM recovery asked per
+    step (m). All of them scale with the trust radius, which a rejected step multiplies by
+    ``shrink`` and an accepted one by ``grow`` (at most 1); below ``min_radius`` the solve
+    stops. stall_iterations: stop after this many accepted steps
     without the merit improving by ``stall_ratio``. sole_merit: merit per m of sole drift
     or of missing CoM margin; angle_merit: merit (m) per rad of approach error.
     enforce_limits, enforce_balance: drop the joint-limit or the balance constraint (for
@@ -90,7 +122,7 @@ class IkSettings:
 
     position_tolerance: float = 0.005
     angle_tolerance: float = 0.15
-    sole_tolerance: float = 5e-4
+    sole_tolerance: float = 8e-4
     margin: float = 0.02
     margin_boost: float = 0.002
     w_position: float = 1.0
@@ -99,7 +131,9 @@ class IkSettings:
     damping: float = 1e-5
     max_iterations: int = 30
     step: float = 0.4
+    leg_step: float = 0.2
     base_step: float = 0.1
+    base_turn_step: float = 0.15
     task_step: float = 0.25
     angle_step: float = 0.6
     balance_step: float = 0.01
@@ -114,7 +148,7 @@ class IkSettings:
     enforce_balance: bool = True
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class IkProblem:
     """Targets and fixed contacts of one IK solve.
 
@@ -122,7 +156,12 @@ class IkProblem:
     polygon: the support polygon (N, 2), counter-clockwise, world xy, m. nominal: the
     posture the regulariser pulls towards (a configuration, length nq). variables: the
     velocity entries the IK moves (sorted; default all ``nq - 1`` of a free-flyer robot);
-    the others keep their value from the seed.
+    the others keep their value from the seed. legs: the velocity entries of joints that move
+    a sole but no hand (their steps are bounded by ``IkSettings.leg_step``). structure: the
+    entries of the cost matrix (n, n) and of the sole rows (6 per sole, n) that the robot's
+    kinematic tree lets be non-zero, as boolean masks over the variables; with it every QP
+    of the problem has the same sparsity pattern, so that one clarabel solver is updated
+    rather than rebuilt (:class:`QpWorkspace`). :func:`standing_problem` fills it in.
     """
 
     hands: tuple[HandTask, ...]
@@ -130,9 +169,13 @@ class IkProblem:
     polygon: np.ndarray
     nominal: np.ndarray
     variables: np.ndarray | None = None
+    legs: np.ndarray | None = None
+    structure: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     normals: np.ndarray = field(init=False, repr=False)
     offsets: np.ndarray = field(init=False, repr=False)
     joint_variables: np.ndarray = field(init=False, repr=False)
+    leg_mask: np.ndarray = field(init=False, repr=False)
+    _layouts: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         normals, offsets = polygon_halfplanes(self.polygon)
@@ -146,6 +189,24 @@ class IkProblem:
                 raise ValueError("the free-flyer's 6 velocity entries must be variables")
         object.__setattr__(self, "variables", variables)
         object.__setattr__(self, "joint_variables", np.flatnonzero(variables >= 6))
+        legs = () if self.legs is None else self.legs
+        object.__setattr__(self, "leg_mask", np.isin(variables, legs))
+        object.__setattr__(self, "_layouts", {})  # sparsity patterns, built on first use
+
+    def layout(self, balance: bool) -> "QpLayout | None":
+        """The CSC index arrays of the QP's P and A under :attr:`structure` (``None``
+        without one), with or without the balance rows."""
+        if self.structure is None:
+            return None
+        if balance not in self._layouts:
+            n = len(self.variables)
+            eye = np.eye(n, dtype=bool)
+            blocks = [self.structure[1]] if self.soles else []
+            if balance:
+                blocks.append(np.ones((len(self.offsets), n), dtype=bool))
+            self._layouts[balance] = QpLayout(SparsityPattern.of(self.structure[0]),
+                                             SparsityPattern.of(np.vstack(blocks + [eye, eye])))
+        return self._layouts[balance]
 
 
 def standing_problem(robot: PinocchioRobot, base_pose: Sequence[float],
@@ -163,191 +224,33 @@ def standing_problem(robot: PinocchioRobot, base_pose: Sequence[float],
     unknown = [name for name in frozen if name not in index]
     if unknown:
         raise ValueError(f"unknown joints to freeze: {', '.join(unknown)}")
-    model = robot.model
-    moving: set[int] = set(range(6))
-    for frame in [task.frame for task in hands] + list(soles):
-        joint = model.frames[robot.frame_id(frame)].parentJoint
-        moving.update(model.joints[j].idx_v for j in model.supports[joint] if j > 1)
-    moving -= {index[name] for name in frozen}
+    arms = set(supporting_joints(robot, [task.frame for task in hands]))
+    legs = set(supporting_joints(robot, list(soles)))
+    variables = np.array(sorted((set(range(6)) | arms | legs) - {index[name] for name in frozen}))
+    # What can be non-zero: a hand task couples the joints below that hand; a sole row sees
+    # the free flyer and the joints below that sole.
+    cost = np.eye(len(variables), dtype=bool)
+    for task in hands:
+        below = np.isin(variables, supporting_joints(robot, [task.frame])) | (variables < 6)
+        cost |= np.outer(below, below)
+    sole_rows = np.vstack([
+        np.tile(np.isin(variables, supporting_joints(robot, [frame])) | (variables < 6), (6, 1))
+        for frame in soles])
     return IkProblem(tuple(hands), MappingProxyType(soles), robot.support_polygon(nominal),
-                     nominal, np.array(sorted(moving)))
+                     nominal, variables, np.array(sorted(legs - arms), dtype=int),
+                     (np.triu(cost), sole_rows))
 
 
-# --- linearisations (each tested against finite differences) ---------------------------------
-
-@dataclass(slots=True)
-class Kinematics:
-    """Forward kinematics and Jacobians of one configuration (scratch, not frozen)."""
-
-    q: np.ndarray
-    placements: dict[str, pin.SE3]
-    jacobians: dict[str, np.ndarray]   # frame -> (6, nv), world-aligned, at the frame origin
-    com: np.ndarray                    # (3,), m
-    com_jacobian: np.ndarray           # (3, nv)
-
-
-def kinematics(robot: PinocchioRobot, q: np.ndarray, frames: Sequence[str]) -> Kinematics:
-    """Placements and world-aligned Jacobians of ``frames`` and the CoM at ``q``."""
-    model, data = robot.model, robot.data
-    com_jacobian = pin.jacobianCenterOfMass(model, data, q, False).copy()  # also runs FK
-    com = data.com[0].copy()
-    pin.computeJointJacobians(model, data, q)
-    placements, jacobians = {}, {}
-    for name in frames:
-        fid = robot.frame_id(name)
-        placements[name] = pin.updateFramePlacement(model, data, fid).copy()
-        jacobians[name] = pin.getFrameJacobian(model, data, fid, _WORLD).copy()
-    return Kinematics(q, placements, jacobians, com, com_jacobian)
-
-
-def approach_axis(placement: pin.SE3, axis: Sequence[float]) -> np.ndarray:
-    """The tool's approach axis in world coordinates (unit)."""
-    return placement.rotation @ np.asarray(axis, dtype=float)
-
-
-def approach_axis_jacobian(placement: pin.SE3, jacobian: np.ndarray,
-                           axis: Sequence[float]) -> np.ndarray:
-    """d(approach axis)/d(dq), (3, nv): ``a' = w x a``, so ``-[a]_x J_w``."""
-    a = approach_axis(placement, axis)
-    return -_skew(a) @ jacobian[3:]
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return np.array([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
-                     u[0] * v[1] - u[1] * v[0]])
-
-
-def approach_rows(placement: pin.SE3, jacobian: np.ndarray, axis: Sequence[float],
-                  target: Sequence[float], max_angle: float = math.pi
-                  ) -> tuple[np.ndarray, np.ndarray, float]:
-    """The 2 approach rows ``(J_r (2, nv), r (2,), angle)`` (see the module docstring).
-
-    ``J_r dq = r`` asks for the minimal rotation (clipped to ``max_angle``, rad) that turns
-    the approach axis onto ``target``; rotation about the axis is free. angle: the current
-    angle between them, rad.
-    """
-    a = approach_axis(placement, axis)
-    t = np.asarray(target, dtype=float)
-    basis = _orthonormal_complement(a)                       # (3, 2), columns orthogonal to a
-    cross = _cross(a, t)
-    sine, cosine = math.sqrt(float(cross @ cross)), float(a @ t)
-    angle = math.atan2(sine, cosine)
-    direction = cross / sine if sine > 1e-9 else basis[:, 0]  # antipodal: any orthogonal turn
-    rows = basis.T @ jacobian[3:]
-    return rows, min(angle, max_angle) * (basis.T @ direction), angle
-
-
-def sole_error(placement: pin.SE3, target: pin.SE3) -> np.ndarray:
-    """Sole error (6,): position (m) and world rotation vector ``log3(R R*^T)`` (rad)."""
-    rotation = pin.log3(placement.rotation @ target.rotation.T)
-    return np.concatenate([placement.translation - target.translation, rotation])
-
-
-def polygon_halfplanes(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inward unit normals (N, 2) and offsets (N,) of a counter-clockwise polygon's edges:
-    a point ``p`` is inside iff ``normals @ p >= offsets``."""
-    polygon = np.asarray(polygon, dtype=float)
-    edges = np.roll(polygon, -1, axis=0) - polygon
-    normals = np.stack([-edges[:, 1], edges[:, 0]], axis=1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return normals, np.einsum("ij,ij->i", normals, polygon)
+def supporting_joints(robot: PinocchioRobot, frames: Sequence[str]) -> np.ndarray:
+    """Velocity indices (sorted, >= 6) of the joints that move any of ``frames``; joint
+    velocity ``v`` is configuration entry ``v + 1``."""
+    model = robot.model
+    joints = (model.frames[robot.frame_id(frame)].parentJoint for frame in frames)
+    found = {model.joints[j].idx_v for joint in joints for j in model.supports[joint] if j > 1}
+    return np.array(sorted(found), dtype=int)
 
 
 # --- the QP ----------------------------------------------------------------------------------
-
-@dataclass(frozen=True, slots=True)
-class Cone:
-    """A block of constraint rows: ``kind`` ``zero`` (``A x = b``) or ``nonneg``
-    (``A x <= b``), ``dim`` rows."""
-
-    kind: str
-    dim: int
-
-
-@dataclass(frozen=True, slots=True)
-class IkQP:
-    """One IK step as clarabel's standard form: minimise ``1/2 x'Px + q'x`` subject to
-    ``Ax + s = b``, ``s`` in the cones, in order.
-
-    The variables ``x`` are the entries ``variables`` of the tangent step ``dq`` (n of
-    them). P: (n, n) upper-triangular CSC (clarabel reads only that triangle). q: (n,).
-    A: (m, n) CSC. b: (m,). cones: the row blocks in order. rows: name -> row slice of each
-    constraint family (``soles``, ``balance``, ``box``). lower, upper: the box on ``x``
-    (also present as rows of ``A``); lower_limited, upper_limited: which box sides come
-    from joint limits rather than the trust region (bool (n,) each).
-    """
-
-    P: sp.csc_matrix
-    q: np.ndarray
-    A: sp.csc_matrix
-    b: np.ndarray
-    cones: tuple[Cone, ...]
-    variables: np.ndarray | None = None
-    rows: Mapping[str, slice] = field(default_factory=dict)
-    lower: np.ndarray | None = None
-    upper: np.ndarray | None = None
-    lower_limited: np.ndarray | None = None
-    upper_limited: np.ndarray | None = None
-
-    @property
-    def n(self) -> int:
-        """Number of variables."""
-        return self.P.shape[0]
-
-    def step(self, x: np.ndarray, nv: int) -> np.ndarray:
-        """The full tangent step (nv,) of a solution ``x`` (zeros off the variables)."""
-        dq = np.zeros(nv)
-        dq[self.variables] = x
-        return dq
-
-    def dense_P(self) -> np.ndarray:
-        """The full symmetric cost matrix (for inspection)."""
-        upper = self.P.toarray()
-        return upper + np.triu(upper, 1).T
-
-
-@dataclass(frozen=True, slots=True)
-class QpSolution:
-    """x: the QP's solution (one entry per variable), ``None`` if it has none.
-    status: clarabel's status name. z: the duals, s: the slacks of the constraint rows."""
-
-    x: np.ndarray | None
-    status: str
-    z: np.ndarray | None = None
-    s: np.ndarray | None = None
-
-
-_SETTINGS_CACHE: list[clarabel.DefaultSettings] = []
-
-
-def _clarabel_settings() -> clarabel.DefaultSettings:
-    if not _SETTINGS_CACHE:
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        settings.max_iter = 60
-        settings.tol_gap_abs = settings.tol_gap_rel = 1e-7
-        settings.tol_feas = 1e-7
-        settings.iterative_refinement_enable = False
-        settings.presolve_enable = False
-        settings.chordal_decomposition_enable = False
-        settings.max_threads = 1
-        _SETTINGS_CACHE.append(settings)
-    return _SETTINGS_CACHE[0]
-
-
-def solve_qp(qp: IkQP) -> QpSolution:
-    """Solve ``qp`` with clarabel. Solved (or almost solved) gives ``x``; otherwise
-    ``x`` is ``None`` and ``status`` says why (``PrimalInfeasible`` ...)."""
-    cones = [clarabel.ZeroConeT(c.dim) if c.kind == "zero" else clarabel.NonnegativeConeT(c.dim)
-             for c in qp.cones]
-    solver = clarabel.DefaultSolver(qp.P, qp.q, qp.A, qp.b, cones, _clarabel_settings())
-    solution = solver.solve()
-    status = str(solution.status).split(".")[-1]
-    if status in ("Solved", "AlmostSolved"):
-        return QpSolution(np.asarray(solution.x), status, np.asarray(solution.z),
-                          np.asarray(solution.s))
-    return QpSolution(None, status)
-
 
 def build_ik_qp(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
                 settings: IkSettings = IkSettings(), radius: float = 1.0) -> IkQP:
@@ -390,8 +293,10 @@ def build_ik_qp(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
     start = 0
     if problem.soles:
         blocks.append(np.vstack([kin.jacobians[frame][:, variables] for frame in problem.soles]))
-        rhs.append(-np.concatenate([sole_error(kin.placements[frame], target)
-                                    for frame, target in problem.soles.items()]))
+        rhs.append(-np.concatenate([
+            kin.sole_errors[frame] if frame in kin.sole_errors
+            else sole_error(kin.placements[frame], target)
+            for frame, target in problem.soles.items()]))
         cones.append(Cone("zero", blocks[-1].shape[0]))
         rows["soles"] = slice(start, start + blocks[-1].shape[0])
         start += blocks[-1].shape[0]
@@ -412,10 +317,12 @@ def build_ik_qp(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
     rows["box"] = slice(start, start + 2 * n)
     nonneg += 2 * n
     cones.append(Cone("nonneg", nonneg))
+    layout = problem.layout(settings.enforce_balance)
+    dense = np.vstack(blocks)
     return IkQP(
-        P=_csc(np.triu(hessian)),
+        P=dense_to_csc(np.triu(hessian)) if layout is None else layout.P.matrix(hessian),
         q=gradient,
-        A=_csc(np.vstack(blocks)),
+        A=dense_to_csc(dense) if layout is None else layout.A.matrix(dense),
         b=np.concatenate(rhs),
         cones=tuple(cones),
         variables=variables,
@@ -427,20 +334,14 @@ def build_ik_qp(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
     )
 
 
-def _csc(matrix: np.ndarray) -> sp.csc_matrix:
-    """The CSC form of a dense matrix, exact zeros left out."""
-    columns, rows = np.nonzero(matrix.T)
-    indptr = np.zeros(matrix.shape[1] + 1, dtype=np.int32)
-    np.cumsum(np.bincount(columns, minlength=matrix.shape[1]), out=indptr[1:])
-    return sp.csc_matrix((matrix.T[columns, rows], rows.astype(np.int32), indptr),
-                         shape=matrix.shape, copy=False)
-
-
 def _box(robot: PinocchioRobot, problem: IkProblem, q: np.ndarray, settings: IkSettings,
          radius: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Bounds on the QP's variables: the trust region, within the joint limits."""
     variables = problem.variables
-    step = np.where(variables < 3, settings.base_step, settings.step) * radius
+    step = np.where(problem.leg_mask, settings.leg_step, settings.step)
+    step[(variables >= 3) & (variables < 6)] = settings.base_turn_step
+    step[variables < 3] = settings.base_step
+    step *= radius
     lower, upper = -step, step.copy()
     n = len(variables)
     lower_limited = np.zeros(n, dtype=bool)
@@ -469,8 +370,8 @@ class IkResult:
     ``max_iterations``, ``stalled`` or ``infeasible`` (a QP had no solution).
     position_errors (m) and angle_errors (rad, 0 for position-only tasks): per hand task.
     com_margin: CoM distance inside the support polygon (m, negative outside).
-    sole_error: largest sole position error (m). limit_active: a joint stood at one of its
-    limits in the last step. balance_active: a balance row was binding in the last step.
+    sole_error: largest sole position error (m). limit_active: a joint limit bound the last
+    accepted step. balance_active: a balance row bound it, or a QP had no solution.
     """
 
     q: np.ndarray
@@ -495,11 +396,13 @@ def solve_ik(robot: PinocchioRobot, problem: IkProblem, seed: np.ndarray,
     (``settings.shrink``) and the QP is solved again. Accepted steps let them grow back.
     """
     frames = [task.frame for task in problem.hands] + list(problem.soles)
-    q = _clip_to_limits(robot, seed, problem) if settings.enforce_limits else np.array(seed, dtype=float)
-    kin = kinematics(robot, q, frames)
+    q = _clip_to_limits(robot, seed) if settings.enforce_limits else np.array(seed, dtype=float)
+    kin = kinematics(robot, q, frames, problem.soles)
     report = _measure(robot, problem, kin, settings)
     best, stalled, iterations, status, radius = report.merit, 0, 0, "max_iterations", 1.0
-    limit_active = balance_active = False
+    balance_active = False
+    last: tuple[IkQP, QpSolution] | None = None   # the last accepted step
+    workspace = QpWorkspace()
     while True:
         if report.satisfied:
             status = "converged"
@@ -507,14 +410,14 @@ def solve_ik(robot: PinocchioRobot, problem: IkProblem, seed: np.ndarray,
         if iterations >= settings.max_iterations:
             break
         qp = build_ik_qp(robot, problem, kin, settings, radius)
-        solution = solve_qp(qp)
+        solution = solve_qp(qp, workspace)
         iterations += 1
         if solution.x is not None:
             candidate = pin.integrate(robot.model, q, qp.step(solution.x, robot.nv))
-            new_kin = kinematics(robot, candidate, frames)
+            new_kin = kinematics(robot, candidate, frames, problem.soles)
             new_report = _measure(robot, problem, new_kin, settings)
             if new_report.satisfied or new_report.merit < report.merit:
-                limit_active, balance_active = _active(qp, solution)
+                last = (qp, solution)
                 q, kin, report = candidate, new_kin, new_report
                 radius = min(1.0, radius * settings.grow)
                 if report.merit < best * settings.stall_ratio:
@@ -531,6 +434,10 @@ def solve_ik(robot: PinocchioRobot, problem: IkProblem, seed: np.ndarray,
         if radius < settings.min_radius:
             status = "stalled" if solution.x is not None else "infeasible"
             break
+    limit_active = False
+    if last is not None:
+        limit_active, binding = _active(*last)
+        balance_active = balance_active or binding
     return IkResult(
         q=q,
         success=report.satisfied,
@@ -561,7 +468,8 @@ def _measure(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
     positions, angles = [], []
     for task in problem.hands:
         placement = kin.placements[task.frame]
-        positions.append(float(np.linalg.norm(placement.translation - np.asarray(task.position))))
+        error = placement.translation - np.asarray(task.position)
+        positions.append(math.sqrt(float(error @ error)))
         if task.approach is None:
             angles.append(0.0)
         else:
@@ -569,9 +477,11 @@ def _measure(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
             angles.append(float(math.acos(max(-1.0, min(1.0, a @ np.asarray(task.approach))))))
     sole_position = sole_tilt = 0.0
     for frame, target in problem.soles.items():
-        error = sole_error(kin.placements[frame], target)
-        sole_position = max(sole_position, float(np.linalg.norm(error[:3])))
-        sole_tilt = max(sole_tilt, float(np.linalg.norm(error[3:])))
+        error = kin.sole_errors.get(frame)
+        if error is None:
+            error = sole_error(kin.placements[frame], target)
+        sole_position = max(sole_position, math.sqrt(float(error[:3] @ error[:3])))
+        sole_tilt = max(sole_tilt, math.sqrt(float(error[3:] @ error[3:])))
     inside = problem.normals @ kin.com[:2] - problem.offsets
     margin = float(inside.min()) if inside.min() >= 0.0 else polygon_margin(problem.polygon,
                                                                               kin.com[:2])
@@ -605,44 +515,33 @@ def _active(qp: IkQP, solution: QpSolution, tolerance: float = 1e-6) -> tuple[bo
     return limit, balance
 
 
-def _clip_to_limits(robot: PinocchioRobot, q: np.ndarray, problem: IkProblem) -> np.ndarray:
-    """``q`` with the IK's joints clipped into their limits (the frozen ones are left)."""
+def _clip_to_limits(robot: PinocchioRobot, q: np.ndarray) -> np.ndarray:
+    """``q`` with every joint clipped into its limits."""
     lo, hi = robot.joint_limits()
     q = np.array(q, dtype=float)
-    k = problem.variables[problem.joint_variables] - 6
-    q[k + 7] = np.clip(q[k + 7], lo[k], hi[k])
+    q[7:] = np.clip(q[7:], lo, hi)
     return q
 
 
 # --- why did it fail? ------------------------------------------------------------------------
 
 def diagnose(robot: PinocchioRobot, problem: IkProblem, seed: np.ndarray,
-             settings: IkSettings = IkSettings()) -> str:
+             settings: IkSettings = IkSettings(), best: IkResult | None = None) -> str:
     """Why the tasks cannot be met from ``seed``: ``joint limit``, ``unbalanced`` or
     ``unreachable``.
 
     Re-solves with the joint limits relaxed (balance kept): success means a limit is what
     stands in the way. Then with balance relaxed (limits kept): success means the robot would
-    have to lean too far. Otherwise the target is out of reach of the arm and body.
+    have to lean too far. If neither alone helps, the constraint found binding in ``best``
+    (the caller's closest failed attempt) is named, balance first; otherwise the target is
+    out of reach of the arm and body.
     """
-    relaxed_limits = solve_ik(robot, problem, seed, replace(settings, enforce_limits=False))
-    if relaxed_limits.success:
+    if solve_ik(robot, problem, seed, replace(settings, enforce_limits=False)).success:
         return "joint limit"
-    relaxed_balance = solve_ik(robot, problem, seed, replace(settings, enforce_balance=False))
-    if relaxed_balance.success:
+    if solve_ik(robot, problem, seed, replace(settings, enforce_balance=False)).success:
         return "unbalanced"
+    if best is not None and best.balance_active:
+        return "unbalanced"
+    if best is not None and best.limit_active:
+        return "joint limit"
     return "unreachable"
-
-
-# --- small helpers ---------------------------------------------------------------------------
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def _orthonormal_complement(a: np.ndarray) -> np.ndarray:
-    """Two unit columns orthogonal to unit ``a`` and to each other, (3, 2)."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = _cross(a, helper)
-    u /= math.sqrt(float(u @ u))
-    return np.stack([u, _cross(a, u)], axis=1)

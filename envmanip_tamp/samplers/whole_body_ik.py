@@ -13,11 +13,13 @@ Failure reasons (:class:`~envmanip_tamp.samplers.base.Failure`):
 - ``JOINT_LIMIT``: the target is reached, balanced, once the joint limits are relaxed.
 - ``UNBALANCED``: the target is reached within the limits once balance is relaxed (the
   robot would have to lean its CoM out of the shrunk support polygon).
+  (When only relaxing both helps, the constraint that bound the closest attempt is named.)
 - ``COLLISION``: postures were found, but every one collides (``detail`` names what).
-- ``BUDGET``: attempts or time ran out before a reason could be established.
 
-A stance is the base's floor pose (x, y, yaw) as in
-:meth:`~envmanip_tamp.backends.pinocchio_robot.PinocchioRobot.configuration`.
+``detail`` says how far each hand stayed from its target. A stance is the base's floor pose
+(x, y, yaw) as in :meth:`~envmanip_tamp.backends.pinocchio_robot.PinocchioRobot.configuration`.
+After a standing location search, :func:`seed_from_area` gives a seed next to the answer
+from the reachable-area map: the IK then converges in one or two steps.
 """
 
 from __future__ import annotations
@@ -35,10 +37,13 @@ from envmanip_tamp.backends.whole_body_ik import (
     HandTask,
     IkResult,
     IkSettings,
+    diagnose,
     solve_ik,
     standing_problem,
+    supporting_joints,
 )
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
+from envmanip_tamp.samplers.reachable_area import ReachableArea, to_stance_frame
 from envmanip_tamp.world.object_types import GraspSpec
 from envmanip_tamp.world.robot import SIDES
 from envmanip_tamp.world.shapes import Pose2D
@@ -89,6 +94,9 @@ class Posture:
     com_margin: float
     hand_errors: Mapping[str, tuple[float, float]]
 
+    def __hash__(self) -> int:
+        return hash((self.q, self.com_margin))
+
     def configuration(self) -> np.ndarray:
         """``q`` as a new numpy array."""
         return np.array(self.q)
@@ -126,6 +134,47 @@ def hand_tasks(robot: PinocchioRobot, targets: Sequence[HandWorldTarget]) -> tup
     )
 
 
+def seed_from_area(robot: PinocchioRobot, area: ReachableArea, stance: Pose2D,
+                   targets: Sequence[HandWorldTarget]) -> np.ndarray | None:
+    """A seed configuration (nq,) for :func:`solve_grasp_posture` from the postures the
+    reachable-area map found, or ``None`` if the map has none for the first target.
+
+    The first target's cell gives the whole posture; each further hand's own arm joints
+    (those that move it and neither a sole nor the first hand) come from its cell. The
+    posture is moved from the stance frame to ``stance``.
+    """
+    seed = None
+    for target in targets:
+        posture = area.posture(target.hand, to_stance_frame(target.position, stance))
+        if posture is None:
+            if seed is None:
+                return None
+            continue
+        if seed is None:
+            seed, first = posture, robot.tool_frame(target.hand)
+            continue
+        others = [robot.sole_frame(side) for side in SIDES] + [first]
+        own = np.setdiff1d(supporting_joints(robot, [robot.tool_frame(target.hand)]),
+                           supporting_joints(robot, others)) + 1
+        seed[own] = posture[own]
+    if seed is None:
+        return None
+    return _moved_to(seed, stance)
+
+
+def _moved_to(q: np.ndarray, stance: Pose2D) -> np.ndarray:
+    """A configuration given with the stance at the origin, placed at ``stance``."""
+    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
+    out = np.array(q, dtype=float)
+    out[0] = stance.x + c * q[0] - s * q[1]
+    out[1] = stance.y + s * q[0] + c * q[1]
+    # Quaternion product (0, 0, sin(yaw/2), cos(yaw/2)) * (x, y, z, w).
+    hz, hw = math.sin(stance.yaw / 2.0), math.cos(stance.yaw / 2.0)
+    x, y, z, w = q[3:7]
+    out[3:7] = (hw * x - hz * y, hw * y + hz * x, hw * z + hz * w, hw * w - hz * z)
+    return out
+
+
 def solve_grasp_posture(robot: PinocchioRobot, stance: Pose2D,
                         targets: Sequence[HandWorldTarget], *, rng: np.random.Generator,
                         budget: Budget,
@@ -135,17 +184,24 @@ def solve_grasp_posture(robot: PinocchioRobot, stance: Pose2D,
     """A balanced posture at ``stance`` with the hands on ``targets``, or why there is none.
 
     The first attempt starts from ``seed_q`` (a configuration, length nq) or the nominal
-    posture at the stance; later ones from the nominal posture with the joints perturbed by
-    ``rng`` (normal, ``SEED_NOISE`` rad). At most ``budget.attempts`` attempts; none is
-    started after ``budget.time_s`` seconds. ``collides(q)`` returns the names of what a
-    configuration collides with (environment and self), empty if nothing: the caller
-    decides what counts (the grasped object touching the hands should not). A posture it
-    objects to is rejected and the search goes on.
+    posture at the stance; later ones from the nominal posture with the joints that move a
+    tasked hand perturbed by ``rng`` (normal, ``SEED_NOISE`` rad). Joints that move neither a tasked hand
+    nor a sole (head, grippers, an untasked arm) keep their values from the first seed.
+    At most ``budget.attempts`` attempts; none is started after ``budget.time_s`` seconds
+    (wall clock). Telling why it failed takes two more IK solves after the last attempt.
+    ``collides(q)`` returns the names of what a configuration collides with (environment
+    and self), empty if nothing: the caller decides what counts (the grasped object touching
+    the hands should not). A posture it objects to is rejected and the search goes on.
     """
     deadline = budget.deadline()
     problem = standing_problem(robot, stance.as_tuple(), hand_tasks(robot, targets))
     nominal = problem.nominal
     lower, upper = robot.joint_limits()
+    # Restarts perturb the joints that move a hand (not the legs: the soles stay put).
+    moving = problem.variables[(problem.variables >= 6) & ~problem.leg_mask] + 1  # in q
+    first = nominal if seed_q is None else np.asarray(seed_q, dtype=float)
+    if first.shape != nominal.shape:
+        raise ValueError(f"seed_q has shape {first.shape}, expected {nominal.shape}")
     best: IkResult | None = None
     collisions: list[str] = []
     geometric_checked = False
@@ -153,15 +209,17 @@ def solve_grasp_posture(robot: PinocchioRobot, stance: Pose2D,
         if attempt > 0 and time.perf_counter() > deadline:
             break
         if attempt == 0:
-            seed = nominal if seed_q is None else np.asarray(seed_q, dtype=float)
+            seed = first
         else:
-            seed = nominal.copy()
-            seed[7:] = np.clip(seed[7:] + rng.normal(0.0, SEED_NOISE, len(lower)), lower, upper)
+            seed = first.copy()
+            seed[:7] = nominal[:7]
+            seed[moving] = np.clip(nominal[moving] + rng.normal(0.0, SEED_NOISE, len(moving)),
+                                   lower[moving - 7], upper[moving - 7])
         result = solve_ik(robot, problem, seed, settings)
         if result.success:
             names = tuple(collides(result.q)) if collides is not None else ()
             if not names:
-                return Outcome.success(_posture(result, targets))
+                return Outcome.success(_posture(robot, result, targets))
             collisions.extend(n for n in names if n not in collisions)
             continue
         if best is None or sum(result.position_errors) < sum(best.position_errors):
@@ -175,23 +233,10 @@ def solve_grasp_posture(robot: PinocchioRobot, stance: Pose2D,
                 return Outcome.fail(Failure.UNREACHABLE, _missed(best, targets))
     if collisions:
         return Outcome.fail(Failure.COLLISION, "collides with " + ", ".join(collisions))
-    if best is None:
+    if best is None:  # not reached: an attempt either succeeds, collides or is the best
         return Outcome.fail(Failure.BUDGET, "no attempt")
-    return Outcome.fail(_diagnose(robot, problem, nominal, best, settings), _missed(best, targets))
-
-
-def _diagnose(robot: PinocchioRobot, problem, nominal: np.ndarray, best: IkResult,
-              settings: IkSettings) -> Failure:
-    if solve_ik(robot, problem, nominal, replace(settings, enforce_limits=False)).success:
-        return Failure.JOINT_LIMIT
-    if solve_ik(robot, problem, nominal, replace(settings, enforce_balance=False)).success:
-        return Failure.UNBALANCED
-    # Reachable only with both relaxed: say which constraint held the best attempt back.
-    if best.balance_active:
-        return Failure.UNBALANCED
-    if best.limit_active:
-        return Failure.JOINT_LIMIT
-    return Failure.UNREACHABLE
+    reason = Failure(diagnose(robot, problem, nominal, settings, best))
+    return Outcome.fail(reason, _missed(best, targets))
 
 
 def _missed(result: IkResult, targets: Sequence[HandWorldTarget]) -> str:
@@ -201,8 +246,9 @@ def _missed(result: IkResult, targets: Sequence[HandWorldTarget]) -> str:
     return ", ".join(parts)
 
 
-def _posture(result: IkResult, targets: Sequence[HandWorldTarget]) -> Posture:
+def _posture(robot: PinocchioRobot, result: IkResult,
+             targets: Sequence[HandWorldTarget]) -> Posture:
     errors = {t.hand: (p, a) for t, p, a in
               zip(targets, result.position_errors, result.angle_errors)}
-    return Posture(tuple(float(v) for v in result.q), result.com_margin,
+    return Posture(tuple(float(v) for v in result.q), robot.com_margin(result.q),
                    MappingProxyType(errors))

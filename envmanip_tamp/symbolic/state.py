@@ -6,13 +6,14 @@ plus the values of the metric fluents (the 0-ary functions actions increase: ``w
 derived atoms are never stored in a state: :class:`Facts` computes them on demand.
 
 Conjunctive queries. A conjunction (an action's precondition, a derived rule's body, an
-``exists``) is compiled to a :class:`Query`: its positive atoms, joined against indexed facts,
-and *filters* (negations, equalities, disjunctions, ...), each checked as soon as all its
-variables are bound. At every step of the join the atom with the fewest candidate facts
-under the current binding goes next: a fully bound atom is a membership test; otherwise the
-smallest index bucket ``(predicate, position, value)`` among its bound positions is scanned,
-static facts winning ties. Variables no positive atom binds are enumerated over the objects of
-their type (rare: ``?o`` of ``carry-blocked``, which only an inequality mentions).
+``exists``) is compiled to a :class:`~envmanip_tamp.symbolic.query.Query`: its positive atoms,
+joined against indexed facts, and *filters* (negations, equalities, disjunctions, ...), each
+checked as soon as all its variables are bound. At every step of the join the atom with the
+fewest candidate facts under the current binding goes next: a fully bound atom is a
+membership test; otherwise the smallest index bucket ``(predicate, position, value)`` among
+its bound positions is scanned, static facts winning ties. Variables no positive atom binds
+are enumerated over the objects of their type (rare: ``?o`` of ``carry-blocked``, which only
+an inequality mentions).
 
 Derived predicates (PDDL axioms) are stratified: a derived predicate may depend negatively only
 on fluents, static facts and derived predicates of a lower stratum; a domain that breaks this
@@ -28,15 +29,16 @@ from __future__ import annotations
 import itertools
 from collections import defaultdict
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.symbolic import model as m
 from envmanip_tamp.symbolic.problem import GroundAtom, Problem
+from envmanip_tamp.symbolic.query import Query, compile_conjunction, free_variables, substitute
 
 __all__ = ["Facts", "FactIndex", "Query", "State", "StaticContext", "derive", "free_variables",
-           "holds", "substitute"]
+           "holds", "substitute"]  # Query, free_variables, substitute: from .query
 
 _LAZY = 1 << 30  # join-order estimate of an unmaterialised derived predicate: join it last
 
@@ -85,99 +87,6 @@ class FactIndex:
                     table[pos, val].append(args)
             table = self._by_arg[predicate] = dict(table)
         return table.get((position, value), [])
-
-
-# --------------------------------------------------------------------------- formula helpers
-
-
-def free_variables(formula: m.Formula) -> frozenset[str]:
-    """The variables of ``formula`` no quantifier inside it binds."""
-    match formula:
-        case m.Atom(args=args):
-            return frozenset(a for a in args if a.startswith("?"))
-        case m.Equals(left=left, right=right):
-            return frozenset(a for a in (left, right) if a.startswith("?"))
-        case m.Not(body=body):
-            return free_variables(body)
-        case m.And(parts=parts) | m.Or(parts=parts):
-            return frozenset().union(*map(free_variables, parts))
-        case m.Imply(condition=c, consequence=d):
-            return free_variables(c) | free_variables(d)
-        case m.Exists(variables=vs, body=body) | m.ForAll(variables=vs, body=body):
-            return free_variables(body) - {v.name for v in vs}
-    raise TypeError(f"not a formula: {formula!r}")
-
-
-def substitute(formula: m.Formula, binding: Mapping[str, str]) -> m.Formula:
-    """``formula`` with its free variables replaced by ``binding`` (quantified ones kept)."""
-    match formula:
-        case m.Atom():
-            return formula.substitute(binding)
-        case m.Equals(left=left, right=right):
-            return m.Equals(binding.get(left, left), binding.get(right, right))
-        case m.Not(body=body):
-            return m.Not(substitute(body, binding))
-        case m.And(parts=parts):
-            return m.And(tuple(substitute(p, binding) for p in parts))
-        case m.Or(parts=parts):
-            return m.Or(tuple(substitute(p, binding) for p in parts))
-        case m.Imply(condition=c, consequence=d):
-            return m.Imply(substitute(c, binding), substitute(d, binding))
-        case m.Exists(variables=vs, body=body) | m.ForAll(variables=vs, body=body):
-            inner = {k: v for k, v in binding.items() if k not in {x.name for x in vs}}
-            return type(formula)(vs, substitute(body, inner))
-    raise TypeError(f"not a formula: {formula!r}")
-
-
-# ------------------------------------------------------------------------------- queries
-
-
-@dataclass(frozen=True, slots=True)
-class Query:
-    """A conjunction compiled for joining.
-
-    ``variables`` are the ones the query binds: the given ones (an action's parameters, a
-    rule's head), which a caller may bind beforehand, then the existential ones pulled up from
-    ``exists`` (renamed apart), which are always the query's own; ``positives`` the atoms to join, static ones first;
-    ``checks[i][k]`` tells whether the value bound at position ``k`` of atom ``i`` needs a type
-    check (the predicate's declared type is wider than the variable's); ``filters`` the other
-    conjuncts with their free variables.
-    """
-
-    variables: tuple[m.Variable, ...]
-    positives: tuple[m.Atom, ...]
-    checks: tuple[tuple[bool, ...], ...]
-    filters: tuple[tuple[m.Formula, frozenset[str]], ...]
-    given: int = 0
-    local: frozenset[str] = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "local",
-                           frozenset(v.name for v in self.variables[self.given:]))
-
-
-def _conjuncts(formula: m.Formula, variables: list[m.Variable], parts: list[m.Formula]) -> None:
-    """Flatten ``and`` and pull up ``exists`` (renaming clashing variables) into ``parts``."""
-    if isinstance(formula, m.And):
-        for part in formula.parts:
-            _conjuncts(part, variables, parts)
-    elif isinstance(formula, m.Exists):
-        taken = {v.name for v in variables}
-        renames, fresh = {}, []
-        for v in formula.variables:
-            name, k = v.name, 0
-            while name in taken:
-                k += 1
-                name = f"{v.name}~{k}"
-            taken.add(name)
-            fresh.append(m.Variable(name, v.type))
-            if name != v.name:
-                renames[v.name] = name
-        variables.extend(fresh)
-        _conjuncts(substitute(formula.body, renames) if renames else formula.body,
-                   variables, parts)
-    else:
-        parts.append(formula)
 
 
 # ------------------------------------------------------------------------ static context
@@ -229,21 +138,10 @@ class StaticContext:
         key = (formula, variables)
         if key not in self._queries:
             alternatives = formula.parts if isinstance(formula, m.Or) else (formula,)
-            self._queries[key] = tuple(self._compile_one(f, variables) for f in alternatives)
+            self._queries[key] = tuple(
+                compile_conjunction(self.domain, f, variables, self.static_predicates)
+                for f in alternatives)
         return self._queries[key]
-
-    def _compile_one(self, formula: m.Formula, variables: tuple[m.Variable, ...]) -> Query:
-        all_vars, parts = list(variables), []
-        _conjuncts(formula, all_vars, parts)
-        types = {v.name: v.type for v in all_vars}
-        atoms = [p for p in parts if isinstance(p, m.Atom)]
-        atoms.sort(key=lambda a: a.predicate not in self.static_predicates)
-        checks = tuple(
-            tuple(a in types and not self.domain.is_subtype(param.type, types[a])
-                  for a, param in zip(atom.args, self.domain.predicate(atom.predicate).params))
-            for atom in atoms)
-        filters = tuple((p, free_variables(p)) for p in parts if not isinstance(p, m.Atom))
-        return Query(tuple(all_vars), tuple(atoms), checks, filters, len(variables))
 
     def _stratify(self):
         """Components of mutually recursive derived predicates; reject negative cycles."""
@@ -389,8 +287,10 @@ class Facts:
             size, facts = self._candidates(query.positives[i], b)
             if best < 0 or size < best_size:
                 best, best_size, best_facts = i, size, facts
-                if size == 0:
-                    return
+                if size <= 1:
+                    break  # a test or a single fact: nothing is more selective
+        if best_size == 0:
+            return
         atom, checks = query.positives[best], query.checks[best]
         rest = tuple(i for i in remaining if i != best)
         problem = self.static.problem
@@ -399,7 +299,7 @@ class Facts:
             nb = dict(b)
             ok = True
             for term, value, check in zip(atom.args, args, checks):
-                if term.startswith("?"):
+                if term[0] == "?":
                     old = nb.get(term)
                     if old is None:
                         if check:
@@ -420,19 +320,32 @@ class Facts:
     def _candidates(self, atom: m.Atom, b: Mapping[str, str]):
         """``(estimated count, candidate argument tuples)`` of ``atom`` under ``b``."""
         pred = atom.predicate
-        bound = [(k, b.get(t, t)) for k, t in enumerate(atom.args)
-                 if not t.startswith("?") or t in b]
-        if len(bound) == len(atom.args):
-            args = tuple(v for _, v in bound)
+        values: list[str | None] = []
+        free = False
+        for term in atom.args:
+            if term[0] == "?":
+                value = b.get(term)
+                free = free or value is None
+                values.append(value)
+            else:
+                values.append(term)
+        if not free:
+            args = tuple(values)
             return (1, (args,)) if self.contains(pred, args) else (0, ())
         if pred in self.static.derived_predicates and pred not in self._derived:
             return _LAZY, _Deferred(self, atom, b)
         index = self._index(pred)
-        if not bound:
-            facts = index.args(pred)
-            return len(facts), facts
-        return min(((len(f), f) for f in (index.bucket(pred, k, v) for k, v in bound)),
-                   key=lambda x: x[0])
+        best = None
+        for k, value in enumerate(values):
+            if value is not None:
+                facts = index.bucket(pred, k, value)
+                if best is None or len(facts) < len(best):
+                    best = facts
+                    if not facts:
+                        break
+        if best is None:
+            best = index.args(pred)
+        return len(best), best
 
     def _enumerate(self, query: Query, b: dict[str, str], pending: list
                    ) -> Iterator[dict[str, str]]:

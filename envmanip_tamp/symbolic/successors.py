@@ -69,13 +69,16 @@ class _Schema:
     action: m.Action
     queries: tuple[Query, ...]
     names: tuple[str, ...]
+    state_dependent: bool  # conditional effects: the ground effects depend on the state
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Task:
     """The search protocol over ``problem``: states, goal test, successors.
 
-    ``key(state)`` is what duplicate detection compares (the fluent atoms).
+    ``key(state)`` is what duplicate detection compares (the fluent atoms). Each state's
+    applicable actions are memoised, and ground actions without conditional effects are
+    shared between states (one object per action instance).
     """
 
     problem: Problem
@@ -83,6 +86,7 @@ class Task:
     initial_state: State = field(init=False, repr=False, compare=False)
     _schemas: tuple[_Schema, ...] = field(init=False, repr=False, compare=False)
     _applicable: dict = field(init=False, repr=False, compare=False)
+    _ground_actions: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         static = StaticContext(self.problem)
@@ -92,9 +96,11 @@ class Task:
         _check_increases(self.problem, static.metrics)
         set_(self, "_schemas", tuple(
             _Schema(a, static.compile(a.precondition, a.parameters),
-                    tuple(v.name for v in a.parameters))
+                    tuple(v.name for v in a.parameters),
+                    any(isinstance(e, m.ConditionalEffect) for e in m.iter_effects(a.effects)))
             for a in self.problem.domain.actions))
         set_(self, "_applicable", {})
+        set_(self, "_ground_actions", {})
 
     # -- the search protocol --
     def key(self, state: State) -> frozenset[GroundAtom]:
@@ -122,9 +128,18 @@ class Task:
                 for query in schema.queries:
                     for b in facts.solve(query, {}):
                         args = tuple(b[n] for n in schema.names)
-                        if args not in seen:
-                            seen.add(args)
+                        if args in seen:
+                            continue
+                        seen.add(args)
+                        if schema.state_dependent:
                             found.append(self._ground(schema, args, b, facts))
+                            continue
+                        key = (schema.action.name, args)
+                        action = self._ground_actions.get(key)
+                        if action is None:
+                            action = self._ground_actions[key] = self._ground(schema, args, b,
+                                                                              facts)
+                        found.append(action)
             cached = self._applicable[state.atoms] = tuple(
                 sorted(found, key=lambda a: (a.name, a.args)))
         return cached
@@ -152,7 +167,7 @@ class Task:
                     case m.DelEffect(atom=atom):
                         deletes.add((atom.predicate, *(b.get(t, t) for t in atom.args)))
                     case m.Increase(fluent=fluent, amount=amount):
-                        increments[fluent.function] += self._value(amount, b, text)
+                        increments[fluent.function] += self.evaluate(amount, b, text)
                     case m.ConditionalEffect(condition=condition, effects=inner):
                         if facts.holds(condition, b):
                             run(inner, b)
@@ -166,7 +181,8 @@ class Task:
         return GroundAction(schema.action.name, args, frozenset(adds), frozenset(deletes),
                             increments)
 
-    def _value(self, expr: m.NumExpr, b: Mapping[str, str], action: str) -> float:
+    def evaluate(self, expr: m.NumExpr, b: Mapping[str, str], action: str) -> float:
+        """The value of ``expr`` under ``b`` from the numeric facts (``action``: for messages)."""
         match expr:
             case m.NumConst(value=value):
                 return value
@@ -180,7 +196,7 @@ class Task:
                         "numeric facts (samplers report path-length with each path)")
                 return value
             case m.BinOp(op=op, left=left, right=right):
-                x, y = self._value(left, b, action), self._value(right, b, action)
+                x, y = self.evaluate(left, b, action), self.evaluate(right, b, action)
                 if op == "+":
                     return x + y
                 if op == "-":

@@ -77,18 +77,27 @@ class Footprint:
         return bool(self.contains_points(np.array([[x, y]]))[0])
 
 
-def _project(fp: Footprint, axis: np.ndarray) -> tuple[float, float]:
-    if fp.vertices is None:
-        c = float(np.dot(fp.centre, axis))
-        return c - float(fp.radius), c + float(fp.radius)
-    p = fp.vertices @ axis
-    return float(p.min()), float(p.max())
+def _axes(vertices: list[list[float]]) -> list[tuple[float, float]]:
+    """Unit edge normals of a polygon (plain floats: faster than numpy for a few vertices)."""
+    out = []
+    n = len(vertices)
+    for k in range(n):
+        x0, y0 = vertices[k]
+        x1, y1 = vertices[(k + 1) % n]
+        ex, ey = x1 - x0, y1 - y0
+        norm = math.hypot(ex, ey)
+        if norm > 1e-12:
+            out.append((ey / norm, -ex / norm))
+    return out
 
 
-def _edge_normals(vertices: np.ndarray) -> np.ndarray:
-    edges = np.roll(vertices, -1, axis=0) - vertices
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
-    return normals / np.linalg.norm(normals, axis=1, keepdims=True)
+def _interval(fp: Footprint, verts: list[list[float]] | None, ax: float, ay: float) -> tuple[float, float]:
+    if verts is None:
+        c = fp.centre[0] * ax + fp.centre[1] * ay
+        r = float(fp.radius)
+        return c - r, c + r
+    proj = [x * ax + y * ay for x, y in verts]
+    return min(proj), max(proj)
 
 
 def separation(a: Footprint, b: Footprint) -> float:
@@ -101,25 +110,25 @@ def separation(a: Footprint, b: Footprint) -> float:
     if a.vertices is None and b.vertices is None:
         d = math.hypot(a.centre[0] - b.centre[0], a.centre[1] - b.centre[1])
         return d - float(a.radius) - float(b.radius)
-    axes = []
-    for fp in (a, b):
-        if fp.vertices is not None:
-            axes.append(_edge_normals(fp.vertices))
-    polygon = a if a.vertices is not None else b
-    other = b if polygon is a else a
-    if other.vertices is None:
-        # The axis from the disk centre to the polygon's closest vertex.
-        diffs = polygon.vertices - np.array(other.centre)
-        closest = diffs[np.argmin(np.einsum("ij,ij->i", diffs, diffs))]
-        n = np.linalg.norm(closest)
+    va = a.vertices.tolist() if a.vertices is not None else None
+    vb = b.vertices.tolist() if b.vertices is not None else None
+    axes: list[tuple[float, float]] = []
+    for verts in (va, vb):
+        if verts is not None:
+            axes.extend(_axes(verts))
+    if va is None or vb is None:
+        # the axis from the disk's centre to the polygon's closest vertex
+        disk, verts = (a, vb) if va is None else (b, va)
+        cx, cy = disk.centre
+        px, py = min(verts, key=lambda v: (v[0] - cx) ** 2 + (v[1] - cy) ** 2)
+        n = math.hypot(px - cx, py - cy)
         if n > 1e-12:
-            axes.append((closest / n)[None, :])
+            axes.append(((px - cx) / n, (py - cy) / n))
     best = -math.inf
-    for axis in np.concatenate(axes):
-        amin, amax = _project(a, axis)
-        bmin, bmax = _project(b, axis)
-        gap = max(bmin - amax, amin - bmax)
-        best = max(best, gap)
+    for ax, ay in axes:
+        amin, amax = _interval(a, va, ax, ay)
+        bmin, bmax = _interval(b, vb, ax, ay)
+        best = max(best, bmin - amax, amin - bmax)
     return best
 
 

@@ -1,0 +1,145 @@
+"""The standing location search (paper VI-A): where to stand to grasp an object.
+
+Candidates are floor poses around the object, laid out for each of its grasps in front
+of the grasp (facing the way the hands close on it). A candidate is a *standing
+location candidate* when every grasp point of the grasp lies in the reachable area of
+its hand (paper Fig. 6); among the candidates whose walking footprint is collision-free,
+those whose heading is closest to the walking direction come first, and the first one
+that whole-body IK confirms (balanced, within limits, collision-free) is the standing
+location.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+from envmanip_tamp.samplers.base import Budget, Failure, Outcome
+from envmanip_tamp.samplers.reachable_area import ReachableArea
+from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget, Posture, grasp_targets, solve_grasp_posture
+from envmanip_tamp.world.object_types import GraspSpec
+from envmanip_tamp.world.shapes import Pose2D, wrap_angle
+
+DISTANCES = tuple(np.round(np.arange(0.15, 0.651, 0.05), 3))
+"""Distances (m) from the grasp centre back to the stance, along the facing direction."""
+LATERAL = (0.0, -0.05, 0.05, -0.10, 0.10)
+"""Sideways offsets (m) of the stance from the grasp centre's line."""
+HEADINGS = tuple(math.radians(a) for a in (0, -10, 10, -20, 20, -30, 30))
+"""Heading offsets (rad) from facing the grasp squarely."""
+IK_BUDGET = Budget(attempts=3, time_s=0.2)
+"""Restarts of whole-body IK per candidate."""
+
+
+@dataclass(frozen=True, slots=True)
+class Stance:
+    """A standing location: the base pose, the grasp, and the posture that takes it.
+
+    Attributes:
+        pose: the robot's base pose on the floor (m, rad).
+        grasp: the grasp of the object's type the hands take.
+        targets: the hands' world targets at the object's pose.
+        posture: the balanced whole-body posture with the hands on the targets.
+        heading_error: |heading - preferred walking direction| (rad), 0 without preference.
+    """
+
+    pose: Pose2D
+    grasp: GraspSpec
+    targets: tuple[HandWorldTarget, ...]
+    posture: Posture
+    heading_error: float
+
+
+def grasp_facing(targets: Sequence[HandWorldTarget]) -> tuple[np.ndarray, float]:
+    """The grasp centre (x, y) and the heading (rad) a robot facing the grasp has.
+
+    For two hands the robot faces across the line from the right to the left hand (so the
+    right hand is on its right); for one hand, along the hand's approach.
+    """
+    centre = np.mean([t.position[:2] for t in targets], axis=0)
+    by_hand = {t.hand: t for t in targets}
+    if "right" in by_hand and "left" in by_hand:
+        dx, dy = np.subtract(by_hand["left"].position[:2], by_hand["right"].position[:2])
+        return centre, math.atan2(-dx, dy)
+    approach = targets[0].approach or (1.0, 0.0, 0.0)
+    return centre, math.atan2(approach[1], approach[0])
+
+
+def standing_candidates(
+    grasps: Sequence[GraspSpec], object_pose: Pose2D, area: ReachableArea
+) -> list[tuple[Pose2D, GraspSpec, tuple[HandWorldTarget, ...]]]:
+    """Standing location candidates: poses from which every grasp point is in reach."""
+    out = []
+    for grasp in grasps:
+        targets = grasp_targets(grasp, object_pose)
+        centre, facing = grasp_facing(targets)
+        for distance in DISTANCES:
+            for lateral in LATERAL:
+                for offset in HEADINGS:
+                    heading = wrap_angle(facing + offset)
+                    ahead = np.array([math.cos(heading), math.sin(heading)])
+                    side = np.array([-ahead[1], ahead[0]])
+                    x, y = centre - distance * ahead + lateral * side
+                    pose = Pose2D(float(x), float(y), heading)
+                    if all(area.contains_world(t.hand, t.position, pose) for t in targets):
+                        out.append((pose, grasp, targets))
+    return out
+
+
+def search_standing_location(
+    robot: PinocchioRobot,
+    area: ReachableArea,
+    grasps: Sequence[GraspSpec],
+    object_pose: Pose2D,
+    *,
+    footprint_free: Callable[[Pose2D], bool],
+    collides: Callable[[np.ndarray], Sequence[str]] | None,
+    rng: np.random.Generator,
+    budget: Budget,
+    preferred_heading: float | None = None,
+) -> Outcome[Stance]:
+    """Find where to stand to grasp an object standing at ``object_pose``.
+
+    Args:
+        grasps: the object type's grasps (scaled to the object).
+        footprint_free: whether the walking footprint at a pose is collision-free (the
+            object itself counts as an obstacle).
+        collides: names of what a whole-body configuration collides with (the caller
+            leaves out the hands touching the grasped object).
+        budget: ``attempts`` is the number of candidates confirmed with IK at most.
+        preferred_heading: the walking direction (rad) the stance should be closest to.
+    """
+    deadline = budget.deadline()
+    candidates = standing_candidates(grasps, object_pose, area)
+    if not candidates:
+        return Outcome.fail(Failure.UNREACHABLE, "no stance around the object has the grasp points in reach")
+
+    def error(pose: Pose2D) -> float:
+        return 0.0 if preferred_heading is None else abs(wrap_angle(pose.yaw - preferred_heading))
+
+    # closest heading first, then the most comfortable (squarest, least sideways) candidate
+    order = sorted(range(len(candidates)),
+                   key=lambda i: (round(error(candidates[i][0]), 6), i))
+    free = [i for i in order if footprint_free(candidates[i][0])]
+    if not free:
+        return Outcome.fail(Failure.COLLISION, f"all {len(candidates)} stance candidates collide")
+    failures: dict[str, int] = {}
+    tried = 0
+    for i in free:
+        if tried >= budget.attempts or (tried and time.perf_counter() > deadline):
+            break
+        pose, grasp, targets = candidates[i]
+        tried += 1
+        outcome = solve_grasp_posture(robot, pose, targets, rng=rng, budget=IK_BUDGET, collides=collides)
+        if outcome.ok:
+            return Outcome.success(Stance(pose, grasp, targets, outcome.value, error(pose)))
+        failures[str(outcome.failure)] = failures.get(str(outcome.failure), 0) + 1
+    reason = max(failures, key=failures.get) if failures else str(Failure.BUDGET)
+    detail = f"{tried} of {len(free)} free candidates tried with IK: " + ", ".join(
+        f"{n} {k}" for k, n in sorted(failures.items()))
+    return Outcome.fail(Failure(reason) if tried >= len(free) else Failure.BUDGET, detail)
+

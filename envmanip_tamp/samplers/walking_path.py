@@ -1,0 +1,768 @@
+"""Walking paths of the robot in its (x, y, theta) space (paper VI-B) and the proof of none.
+
+The robot is its walking footprint, a ``length`` (along the heading) x ``width`` rectangle
+centred on its floor pose; it walks holonomically: forwards, sideways (so it passes gaps
+narrower than its width) and turning on the spot. `sample_walking_path`:
+
+1. checks the start and the goal poses, then the straight walk to the goal;
+2. plans with OMPL (`envmanip_tamp.backends.ompl_planning`, RRT-Connect by default) and
+   shortcuts the path;
+3. certifies the result (`WalkingValidity.motion_certified`: from each checked pose the
+   next is as far as that pose's clearance allows, so no footprint point can touch an
+   obstacle in between); a path that fails is never returned;
+4. on failure, runs the complete check (`path_exists_proof`, the optimistic configuration
+   grid of `envmanip_tamp.samplers.cspace_grid`) to tell a proof that no path exists
+   (``PROVEN_NO_PATH``) from a planner that ran out of budget (``NO_PATH``).
+
+The world is a small `WalkingWorld` protocol: `FclWalkingWorld` adapts the FCL backend,
+`FootprintWalkingWorld` is an exact pure-Python world for tests. Validity checks go through
+`WalkingValidity`, which decides most of them from a cached clearance field and asks the
+world only about poses close to obstacles.
+
+Determinism: goal poses in a region are drawn from the caller's ``rng``; OMPL draws from its
+process-wide seed (`envmanip_tamp.backends.ompl_planning.seed_ompl`), so the same seed and the
+same sequence of calls give the same paths. The first planner attempt stops after a number of
+validity checks (not a time), so it is reproducible; only the wall-clock safety limits
+(``budget.time_s``) can make a run differ from another.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Collection, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from envmanip_tamp.backends.ompl_planning import plan_se2
+from envmanip_tamp.samplers.base import Budget, Failure, Outcome
+from envmanip_tamp.samplers.cspace_grid import (
+    ClearanceField,
+    ConfigurationGrid,
+    FootprintFilter,
+    GridSpec,
+    build_clearance_field,
+    build_grid,
+)
+from envmanip_tamp.world.footprint import Footprint, overlaps, separation
+from envmanip_tamp.world.shapes import Pose2D, wrap_angle
+
+Bounds = tuple[tuple[float, float], tuple[float, float]]
+
+CHECK_STEP = 0.02
+"""Dense validation step (m): no point of the footprint moves farther between checked poses."""
+PROOF_RESOLUTION = 0.02
+"""Cell size (m) of the complete check's grid."""
+PROOF_HEADINGS = 64
+"""Heading bins of the complete check's grid."""
+PROOF_END_RADIUS = 0.10
+"""Around the start and the goal region (m), the complete check asks for no clearance."""
+CERTIFY_STEP = 0.0005
+"""Where the footprint touches an obstacle, certification advances by this much (m)."""
+CERTIFY_MAX_STEPS = 20_000
+"""Certification of one straight move gives up after this many poses."""
+FIRST_ATTEMPT_CHECKS = 2000
+"""Validity checks (pose or motion checks) of the first planner run; each further run, on a
+fresh tree, gets twice as many as the one before (restarts cut the heavy tail of RRT-Connect's
+run time)."""
+STRICT_CHECKS = 4000
+"""Validity checks of each planner run on the clearance field alone (they are cheap)."""
+STRICT_ATTEMPTS = 2
+"""Planner runs on the clearance field alone (`WalkingValidity.strict`) before those that
+ask the world about poses close to obstacles."""
+PROVE_AFTER_ATTEMPTS = 2
+"""Failed planner runs with collision checks after which the complete check is consulted."""
+PLANNER_RANGE = 1.0
+"""The planner's extension step (m, SE(2) distance)."""
+WALKING_BUDGET = Budget(attempts=8, time_s=1.0)
+"""Default budget of `sample_walking_path`."""
+GOAL_CANDIDATES = 12
+"""Goal poses sampled in a goal region and handed to the planner."""
+
+
+# --- the world ----------------------------------------------------------------------------
+
+
+class WalkingWorld(Protocol):
+    """What the walking-path sampler needs of a world.
+
+    ``bounds`` is the floor rectangle ``((xmin, ymin), (xmax, ymax))`` (m), ``footprint`` the
+    robot's walking rectangle ``(length, width)`` (m), ``tolerance`` the penetration (m) a
+    collision query allows. ``footprint_clearance`` is a lower bound (m) on the distance from
+    the footprint to the obstacles and the bounds, <= 0 when they touch or overlap.
+    ``ignore`` names objects treated as absent for one query.
+    """
+
+    @property
+    def bounds(self) -> Bounds: ...
+
+    @property
+    def footprint(self) -> tuple[float, float]: ...
+
+    @property
+    def tolerance(self) -> float: ...
+
+    def footprint_collides(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> bool: ...
+
+    def footprint_clearance(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> float: ...
+
+    def obstacle_footprints(self, *, ignore: Collection[str] = ()) -> list[Footprint]: ...
+
+
+class FclWalkingWorld:
+    """`WalkingWorld` over an `envmanip_tamp.backends.fcl_collision.FclCollisionWorld`: its
+    footprint queries, and the footprints of its fixed and (present) movable objects where
+    they stand now."""
+
+    def __init__(self, world) -> None:  # world: FclCollisionWorld (duck-typed: no fcl import here)
+        self.world = world
+        scene = world.scene
+        self._fixed = [Footprint.of_shape(f.shape, f.pose) for f in scene.fixed]
+        self._movable = {obj.name: obj.type.shape for obj in scene.movable}
+
+    @property
+    def bounds(self) -> Bounds:
+        return self.world.scene.bounds
+
+    @property
+    def footprint(self) -> tuple[float, float]:
+        return tuple(self.world.scene.robot.footprint)
+
+    @property
+    def tolerance(self) -> float:
+        return float(self.world.tolerance)
+
+    def footprint_collides(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> bool:
+        return self.world.footprint_collides(pose, ignore=ignore)
+
+    def footprint_clearance(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> float:
+        return self.world.footprint_clearance(pose, ignore=ignore)
+
+    def obstacle_footprints(self, *, ignore: Collection[str] = ()) -> list[Footprint]:
+        skip = set(ignore) | set(self.world.absent)
+        fixed = [fp for fp, f in zip(self._fixed, self.world.scene.fixed) if f.name not in skip]
+        return fixed + [Footprint.of_shape(shape, self.world.object_pose(name))
+                        for name, shape in self._movable.items() if name not in skip]
+
+
+class FootprintWalkingWorld:
+    """An exact pure-Python `WalkingWorld`: named obstacle footprints, overlap by the
+    separating axis theorem (`envmanip_tamp.world.footprint.overlaps`)."""
+
+    def __init__(self, bounds: Bounds, footprint: tuple[float, float], obstacles: Mapping[str, Footprint],
+                 *, tolerance: float = 1e-3) -> None:
+        self._bounds = (tuple(bounds[0]), tuple(bounds[1]))
+        self._footprint = (float(footprint[0]), float(footprint[1]))
+        self.obstacles = dict(obstacles)
+        self._tolerance = float(tolerance)
+        self._boxes = {name: fp.bounds() for name, fp in self.obstacles.items()}
+
+    @classmethod
+    def from_scene(cls, scene) -> "FootprintWalkingWorld":
+        """The fixed and movable footprints of a `envmanip_tamp.world.scene.Scene`."""
+        obstacles = {f.name: Footprint.of_shape(f.shape, f.pose) for f in scene.fixed}
+        obstacles.update({obj.name: obj.footprint() for obj in scene.movable})
+        return cls(scene.bounds, scene.robot.footprint, obstacles)
+
+    @property
+    def bounds(self) -> Bounds:
+        return self._bounds
+
+    @property
+    def footprint(self) -> tuple[float, float]:
+        return self._footprint
+
+    @property
+    def tolerance(self) -> float:
+        return self._tolerance
+
+    def footprint_collides(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> bool:
+        robot = Footprint.rectangle(pose, *self._footprint)
+        if not robot.inside_rectangle(self._bounds[0], self._bounds[1], self._tolerance):
+            return True
+        x0, y0, x1, y1 = robot.bounds()
+        for name, fp in self.obstacles.items():
+            if name in ignore:
+                continue
+            bx0, by0, bx1, by1 = self._boxes[name]
+            if bx0 > x1 or bx1 < x0 or by0 > y1 or by1 < y0:
+                continue
+            if overlaps(robot, fp, self._tolerance):
+                return True
+        return False
+
+    def footprint_clearance(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> float:
+        """The separating-axis gap (a lower bound on the distance, m) to the nearest obstacle
+        or bound; negative when overlapping."""
+        robot = Footprint.rectangle(pose, *self._footprint)
+        (bx0, by0), (bx1, by1) = self._bounds
+        x0, y0, x1, y1 = robot.bounds()
+        best = min(x0 - bx0, y0 - by0, bx1 - x1, by1 - y1)
+        for name, fp in self.obstacles.items():
+            if name in ignore:
+                continue
+            ox0, oy0, ox1, oy1 = self._boxes[name]
+            if max(ox0 - x1, x0 - ox1, oy0 - y1, y0 - oy1) >= best:
+                continue  # the bounding boxes are already farther apart than the best gap
+            best = min(best, separation(robot, fp))
+        return best
+
+    def obstacle_footprints(self, *, ignore: Collection[str] = ()) -> list[Footprint]:
+        return [fp for name, fp in self.obstacles.items() if name not in ignore]
+
+
+def _geometry_key(footprints: Sequence[Footprint]) -> tuple:
+    keys = []
+    for fp in footprints:
+        shape = (np.round(fp.vertices, 9).tobytes() if fp.vertices is not None else round(float(fp.radius), 9))
+        keys.append((round(fp.centre[0], 9), round(fp.centre[1], 9), shape))
+    return tuple(sorted(keys))
+
+
+class WalkingCache:
+    """Clearance fields and configuration grids by obstacle geometry, least recently used
+    first out. One per planning run (it holds arrays of a few MB per grid)."""
+
+    def __init__(self, max_fields: int = 32, max_grids: int = 4, max_patches: int = 4096) -> None:
+        self._fields: OrderedDict[tuple, ClearanceField] = OrderedDict()
+        self._grids: OrderedDict[tuple, ConfigurationGrid] = OrderedDict()
+        self._patches: dict = {}
+        self.max_fields, self.max_grids, self.max_patches = max_fields, max_grids, max_patches
+
+    @staticmethod
+    def _get(store: OrderedDict, key: tuple, make: Callable[[], object], limit: int):
+        if key in store:
+            store.move_to_end(key)
+            return store[key]
+        value = make()
+        store[key] = value
+        while len(store) > limit:
+            store.popitem(last=False)
+        return value
+
+    def field(self, obstacles: Sequence[Footprint], bounds: Bounds) -> ClearanceField:
+        key = (_geometry_key(obstacles), bounds)
+        if len(self._patches) > self.max_patches:
+            self._patches.clear()
+        return self._get(self._fields, key, lambda: build_clearance_field(obstacles, bounds, patches=self._patches),
+                         self.max_fields)
+
+    def grid(self, obstacles: Sequence[Footprint], spec: GridSpec, footprint: tuple[float, float],
+             mode: str) -> ConfigurationGrid:
+        key = (_geometry_key(obstacles), spec, footprint, mode)
+        return self._get(self._grids, key, lambda: build_grid(obstacles, spec, footprint, mode=mode),
+                         self.max_grids)
+
+
+class WalkingValidity:
+    """Validity of the robot's poses in a world with some objects ignored: a `FootprintFilter`
+    decides what it can, the world's ``footprint_collides`` the rest.
+
+    Calling it, ``validity(x, y, yaw)`` (m, m, rad), is True where the robot may stand.
+    Counters: ``checks`` poses asked, ``exact`` of them sent to the world.
+
+    With ``strict`` set, poses the filter cannot decide count as colliding (no collision
+    query at all: planning is several times cheaper, and paths keep a few cm of clearance)
+    except within ``exempt_radius`` (m) of one of the ``exempt`` points (the ends of a walk,
+    which may stand close to objects).
+    """
+
+    def __init__(self, world: WalkingWorld, ignore: Collection[str] = (), *,
+                 cache: WalkingCache | None = None) -> None:
+        self.world = world
+        self.ignore = frozenset(ignore)
+        obstacles = world.obstacle_footprints(ignore=self.ignore)
+        field = (cache.field(obstacles, world.bounds) if cache is not None
+                 else build_clearance_field(obstacles, world.bounds))
+        length, width = world.footprint
+        self.filter = FootprintFilter(field, length, width, world.tolerance)
+        self.radius = math.hypot(length, width) / 2.0
+        self.resolution = CHECK_STEP
+        self.checks = 0
+        self.exact = 0
+        self.strict = False
+        self.exempt: tuple[tuple[float, float], ...] = ()
+        self.exempt_radius = 0.3
+        f = self.filter
+        self._flat = field.distance.ravel().tolist()
+        self._x0, self._y0 = field.lower
+        self._inv = 1.0 / field.resolution
+        nx, self._ny = field.distance.shape
+        reach = max(abs(o) for o in [*f.cover.tolist(), *f.inner.tolist()]) + 2.0 * field.resolution
+        self._safe = (field.lower[0] + reach, field.lower[1] + reach,
+                      field.lower[0] + nx * field.resolution - reach,
+                      field.lower[1] + self._ny * field.resolution - reach)
+        self._free_at = f._free_at
+        self._blocked_at = f._blocked_at
+        self._cover = f.cover.tolist()
+        self._inner = f.inner.tolist()
+        self._along_heading = length >= width
+
+    def _exact(self, x: float, y: float, yaw: float) -> bool:
+        self.exact += 1
+        return not self.world.footprint_collides(Pose2D(x, y, yaw), ignore=self.ignore)
+
+    def _undecided(self, x: float, y: float, yaw: float) -> bool:
+        """Validity of a pose the filter could not decide."""
+        if self.strict:
+            r2 = self.exempt_radius ** 2
+            if not any((x - ex) ** 2 + (y - ey) ** 2 <= r2 for ex, ey in self.exempt):
+                return False
+        return self._exact(x, y, yaw)
+
+    def _inside(self, x: float, y: float) -> bool:
+        x0, y0, x1, y1 = self._safe
+        return x0 <= x <= x1 and y0 <= y <= y1
+
+    def _probe(self, x: float, y: float, yaw: float) -> float:
+        """The field's verdict on a pose (its centre inside the field): a positive margin (m,
+        SE(2) distance) the pose may move and stay certainly free; -1 certainly colliding; 0
+        undecided."""
+        c, s = math.cos(yaw), math.sin(yaw)
+        ux, uy = (c, s) if self._along_heading else (-s, c)
+        inv, ny, flat = self._inv, self._ny, self._flat
+        bx, by = (x - self._x0) * inv, (y - self._y0) * inv
+        ux, uy = ux * inv, uy * inv
+        m = math.inf
+        for o in self._cover:
+            v = flat[int(bx + o * ux) * ny + int(by + o * uy)]
+            if v < m:
+                m = v
+        margin = m - self._free_at
+        if margin > 0.0:
+            return margin
+        blocked = self._blocked_at
+        for o in self._inner:
+            if flat[int(bx + o * ux) * ny + int(by + o * uy)] < blocked:
+                return -1.0
+        return 0.0
+
+    def __call__(self, x: float, y: float, yaw: float) -> bool:
+        self.checks += 1
+        if self._inside(x, y):
+            verdict = self._probe(x, y, yaw)
+            if verdict != 0.0:
+                return verdict > 0.0
+            return self._undecided(x, y, yaw)
+        return self._exact(x, y, yaw)
+
+    def motion_valid(self, a: Sequence[float], b: Sequence[float], step: float | None = None) -> bool:
+        """Whether the straight motion from pose ``a`` to pose ``b`` (heading turning the short
+        way; ``a`` is assumed valid) is valid, checked at most ``step`` (m, default
+        ``resolution``) apart in the SE(2) distance ``|dxy| + radius |dyaw|`` (which bounds how
+        far any footprint point moves). Stretches the clearance field certifies free are
+        skipped whole (conservative advancement); the rest is checked pose by pose."""
+        step = self.resolution if step is None else step
+        ax, ay, at = float(a[0]), float(a[1]), float(a[2])
+        bx, by = float(b[0]), float(b[1])
+        dx, dy = bx - ax, by - ay
+        dt = (float(b[2]) - at + math.pi) % (2.0 * math.pi) - math.pi
+        total = math.hypot(dx, dy) + self.radius * abs(dt)
+        if total <= 1e-12:
+            return True
+        use_field = self._inside(ax, ay) and self._inside(bx, by)
+        s = 0.0
+        while True:
+            u = s / total if s < total else 1.0
+            x, y, t = ax + u * dx, ay + u * dy, at + u * dt
+            self.checks += 1
+            verdict = self._probe(x, y, t) if use_field else 0.0
+            if verdict < 0.0:
+                return False
+            if verdict == 0.0:
+                yaw = (t + math.pi) % (2.0 * math.pi) - math.pi
+                if not (self._undecided(x, y, yaw) if use_field else self._exact(x, y, yaw)):
+                    return False
+            if u >= 1.0:
+                return True
+            s += verdict if verdict > step else step
+
+    def motion_certified(self, a: Sequence[float], b: Sequence[float]) -> bool:
+        """Whether the straight motion from ``a`` to ``b`` is valid, certified rather than
+        sampled: from each checked pose the next one is as far (SE(2) distance) as the pose's
+        clearance allows, from the clearance field or else the world's
+        ``footprint_clearance``, so that no footprint point can reach an obstacle in between.
+        Where the footprint touches (clearance <= 0 but no collision) it advances by
+        `CERTIFY_STEP`. Gives up (False) after `CERTIFY_MAX_STEPS` poses."""
+        ax, ay, at = float(a[0]), float(a[1]), float(a[2])
+        bx, by = float(b[0]), float(b[1])
+        dx, dy = bx - ax, by - ay
+        dt = (float(b[2]) - at + math.pi) % (2.0 * math.pi) - math.pi
+        total = math.hypot(dx, dy) + self.radius * abs(dt)
+        use_field = self._inside(ax, ay) and self._inside(bx, by)
+        s = 0.0
+        for _ in range(CERTIFY_MAX_STEPS):
+            u = s / total if s < total else 1.0
+            x, y, t = ax + u * dx, ay + u * dy, at + u * dt
+            self.checks += 1
+            advance = self._probe(x, y, t) if use_field else 0.0
+            if advance < 0.0:
+                return False
+            if advance == 0.0:
+                pose = Pose2D(x, y, (t + math.pi) % (2.0 * math.pi) - math.pi)
+                self.exact += 1
+                advance = self.world.footprint_clearance(pose, ignore=self.ignore)
+                if advance <= CERTIFY_STEP:
+                    if not self._exact(pose.x, pose.y, pose.yaw):
+                        return False
+                    advance = CERTIFY_STEP
+            if u >= 1.0:
+                return True
+            s += advance
+        return False
+
+    def path_certified(self, path: np.ndarray) -> bool:
+        """`motion_certified` for every straight move of the (N, 3) waypoints ``path``, the
+        first waypoint checked too."""
+        path = np.asarray(path, dtype=float).reshape(-1, 3)
+        if not self(*map(float, path[0])):
+            return False
+        return all(self.motion_certified(p, q) for p, q in zip(path[:-1], path[1:]))
+
+    def path_valid(self, path: np.ndarray, step: float | None = None) -> bool:
+        """Whether every straight move of the (N, 3) waypoints ``path`` is valid (`motion_valid`),
+        the first waypoint included."""
+        path = np.asarray(path, dtype=float).reshape(-1, 3)
+        if not self(*map(float, path[0])):
+            return False
+        return all(self.motion_valid(p, q, step) for p, q in zip(path[:-1], path[1:]))
+
+
+# --- goals and paths ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class GoalRegion:
+    """Where a walk may end: within ``position_tolerance`` (m) of ``(x, y)`` and, unless
+    ``yaw`` is None (any heading), within ``heading_tolerance`` (rad) of ``yaw``."""
+
+    x: float
+    y: float
+    position_tolerance: float = 0.05
+    yaw: float | None = None
+    heading_tolerance: float = 0.10
+
+    @classmethod
+    def around(cls, pose: Pose2D, position_tolerance: float = 0.05,
+               heading_tolerance: float | None = 0.10) -> "GoalRegion":
+        """Around a pose; ``heading_tolerance=None`` leaves the heading free."""
+        if heading_tolerance is None:
+            return cls(pose.x, pose.y, position_tolerance, None)
+        return cls(pose.x, pose.y, position_tolerance, pose.yaw, heading_tolerance)
+
+    @classmethod
+    def of_goal(cls, goal) -> "GoalRegion":
+        """The region of a scene's `envmanip_tamp.world.scene.Goal`."""
+        return cls(goal.x, goal.y, goal.position_tolerance, goal.yaw, goal.heading_tolerance)
+
+    def contains(self, pose: Pose2D, slack: float = 1e-9) -> bool:
+        if math.hypot(pose.x - self.x, pose.y - self.y) > self.position_tolerance + slack:
+            return False
+        return self.yaw is None or abs(wrap_angle(pose.yaw - self.yaw)) <= self.heading_tolerance + slack
+
+    def candidates(self, rng: np.random.Generator, count: int, prefer_yaw: float = 0.0) -> list[Pose2D]:
+        """``count`` poses in the region: its centre first (at ``yaw``, or at ``prefer_yaw``
+        and turned by quarter turns when the heading is free), then uniform samples."""
+        if self.yaw is not None:
+            poses = [Pose2D(self.x, self.y, wrap_angle(self.yaw))]
+        else:
+            poses = [Pose2D(self.x, self.y, wrap_angle(prefer_yaw + k * math.pi / 2)) for k in range(4)]
+        while len(poses) < count:
+            r = self.position_tolerance * math.sqrt(rng.random())
+            a = 2.0 * math.pi * rng.random()
+            if self.yaw is None:
+                yaw = 2.0 * math.pi * rng.random()
+            else:
+                yaw = self.yaw + self.heading_tolerance * (2.0 * rng.random() - 1.0)
+            poses.append(Pose2D(self.x + r * math.cos(a), self.y + r * math.sin(a), wrap_angle(yaw)))
+        return poses[:count]
+
+
+Goal = Pose2D | GoalRegion
+
+
+@dataclass(frozen=True, slots=True)
+class WalkingPath:
+    """A walking path: ``waypoints`` ``(x, y, yaw)`` (m, m, rad) joined by straight moves
+    (the heading turning the short way), ``length_m`` its arc length on the floor (m) and
+    ``turning_rad`` the total turning (rad)."""
+
+    waypoints: tuple[tuple[float, float, float], ...]
+    length_m: float
+    turning_rad: float = 0.0
+
+    @classmethod
+    def from_array(cls, array: np.ndarray) -> "WalkingPath":
+        a = np.asarray(array, dtype=float).reshape(-1, 3)
+        steps = np.diff(a, axis=0)
+        length = float(np.hypot(steps[:, 0], steps[:, 1]).sum()) if len(a) > 1 else 0.0
+        turning = float(np.abs(_wrap(steps[:, 2])).sum()) if len(a) > 1 else 0.0
+        waypoints = tuple((float(x), float(y), wrap_angle(float(t))) for x, y, t in a)
+        return cls(waypoints, length, turning)
+
+    def as_array(self) -> np.ndarray:
+        return np.array(self.waypoints, dtype=float).reshape(-1, 3)
+
+    @property
+    def start(self) -> Pose2D:
+        return Pose2D(*self.waypoints[0])
+
+    @property
+    def end(self) -> Pose2D:
+        return Pose2D(*self.waypoints[-1])
+
+    def weighted_length(self, heading_weight_m: float) -> float:
+        """Length (m) counting each radian of turning as ``heading_weight_m`` metres."""
+        return self.length_m + heading_weight_m * self.turning_rad
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def densify(path: WalkingPath | np.ndarray, step_m: float = CHECK_STEP, radius_m: float = 0.36) -> np.ndarray:
+    """The (N, 3) poses of ``path`` so close that no point within ``radius_m`` (m) of the
+    robot's centre moves more than ``step_m`` (m) from one to the next: each straight move
+    is split in ``ceil((|dxy| + radius_m |dyaw|) / step_m)`` equal steps, the heading turning
+    the short way. The waypoints are among the poses; yaw is wrapped into [-pi, pi)."""
+    a = path.as_array() if isinstance(path, WalkingPath) else np.asarray(path, dtype=float).reshape(-1, 3)
+    if len(a) < 2:
+        return a.copy()
+    pieces = [a[:1]]
+    for p, q in zip(a[:-1], a[1:]):
+        dyaw = float(_wrap(np.array(q[2] - p[2])))
+        d = math.hypot(q[0] - p[0], q[1] - p[1]) + radius_m * abs(dyaw)
+        n = max(1, math.ceil(d / step_m - 1e-9))
+        t = np.arange(1, n + 1)[:, None] / n
+        seg = p + t * np.array([q[0] - p[0], q[1] - p[1], dyaw])
+        pieces.append(seg)
+    out = np.concatenate(pieces)
+    out[:, 2] = _wrap(out[:, 2])
+    return out
+
+
+def check_path(path: WalkingPath | np.ndarray, is_valid: Callable[[float, float, float], bool],
+               step_m: float = CHECK_STEP, radius_m: float = 0.36) -> int | None:
+    """Dense validation: the index into ``densify(path, step_m, radius_m)`` of the first pose
+    where ``is_valid(x, y, yaw)`` is False, or None if every pose is valid."""
+    for i, (x, y, yaw) in enumerate(densify(path, step_m, radius_m)):
+        if not is_valid(float(x), float(y), float(yaw)):
+            return i
+    return None
+
+
+# --- the complete check -------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class PathProof:
+    """The verdict of the complete check.
+
+    ``no_path`` True is a proof: no walking path from the start to the goal region keeps a
+    clearance of at least ``clearance_m`` (m) from every obstacle and the bounds at the poses
+    farther than ``end_radius_m`` (m) from the start and the goal region (near its ends a
+    path may come as close as it likes). It follows from the optimistic configuration grid
+    (``resolution_m`` cells, ``headings`` bins): the cells within ``end_radius_m`` of the
+    start and those of the goal region fall in different free components. ``no_path`` False
+    says only that the grid does not rule a path out. ``detail`` says which in words.
+    """
+
+    no_path: bool
+    clearance_m: float
+    resolution_m: float
+    headings: int
+    end_radius_m: float
+    detail: str
+    time_s: float = 0.0
+
+
+def _as_region(goal: Goal) -> GoalRegion:
+    if isinstance(goal, GoalRegion):
+        return goal
+    return GoalRegion(goal.x, goal.y, 0.0, goal.yaw, 0.0)
+
+
+def _proof_spec(world: WalkingWorld, resolution: float, headings: int) -> GridSpec:
+    lower, upper = world.bounds
+    return GridSpec(resolution, headings, tuple(lower), tuple(upper))
+
+
+def path_exists_proof(
+    world: WalkingWorld,
+    start: Pose2D,
+    goal: Goal,
+    *,
+    ignore: Collection[str] = (),
+    resolution: float = PROOF_RESOLUTION,
+    headings: int = PROOF_HEADINGS,
+    end_radius_m: float = PROOF_END_RADIUS,
+    cache: WalkingCache | None = None,
+) -> PathProof:
+    """The complete check at a stated resolution: can a walking path from ``start`` to
+    ``goal`` exist with ``ignore`` absent? See `PathProof` for what a proof states.
+
+    Cost: building the optimistic grid and labelling its components, about 0.4 s for a
+    10 m x 8 m floor at the default 2 cm and 64 bins (cached in ``cache`` by obstacle
+    geometry); cheap when the grid is cached.
+    """
+    t0 = time.perf_counter()
+    region = _as_region(goal)
+    spec = _proof_spec(world, resolution, headings)
+    obstacles = world.obstacle_footprints(ignore=frozenset(ignore))
+    footprint = tuple(world.footprint)
+    grid = (cache.grid(obstacles, spec, footprint, "optimistic") if cache is not None
+            else build_grid(obstacles, spec, footprint, mode="optimistic"))
+    return _verdict(grid, start, region, end_radius_m, t0)
+
+
+def _verdict(grid: ConfigurationGrid, start: Pose2D, region: GoalRegion, end_radius_m: float,
+             t0: float) -> PathProof:
+    spec = grid.spec
+
+    def proof(no_path: bool, detail: str) -> PathProof:
+        return PathProof(no_path, grid.clearance, spec.resolution, spec.headings, end_radius_m, detail,
+                         time.perf_counter() - t0)
+
+    goal_radius = end_radius_m + region.position_tolerance
+    gap = math.hypot(region.x - start.x, region.y - start.y)
+    if gap <= end_radius_m + goal_radius:
+        return proof(False, f"start and goal are {gap:.3f} m apart, too close for the complete check "
+                            f"(it needs more than {end_radius_m + goal_radius:.3f} m)")
+    seeds = grid.labels_in(grid.cells_near(start.x, start.y, end_radius_m))
+    targets = grid.labels_in(grid.cells_near(region.x, region.y, goal_radius))
+    where = (f"at {spec.resolution:g} m x {spec.headings} headings, ignoring {end_radius_m:g} m "
+             f"around the start and the goal")
+    if seeds & targets:
+        return proof(False, f"the optimistic grid connects start and goal ({where})")
+    what = ("no free cell near the start" if not seeds else
+            "no free cell near the goal" if not targets else
+            "start and goal lie in different free components")
+    return proof(True, f"no walking path with clearance >= {grid.clearance:.3f} m exists: {what} of the "
+                       f"optimistic grid ({where})")
+
+
+def _cached_proof(world: WalkingWorld, start: Pose2D, region: GoalRegion, ignore: frozenset[str],
+                  cache: WalkingCache | None) -> PathProof | None:
+    """The complete check if its grid is already in ``cache``, else None."""
+    if cache is None:
+        return None
+    spec = _proof_spec(world, PROOF_RESOLUTION, PROOF_HEADINGS)
+    obstacles = world.obstacle_footprints(ignore=ignore)
+    key = (_geometry_key(obstacles), spec, tuple(world.footprint), "optimistic")
+    grid = cache._grids.get(key)
+    if grid is None:
+        return None
+    return _verdict(grid, start, region, PROOF_END_RADIUS, time.perf_counter())
+
+
+# --- the sampler --------------------------------------------------------------------------
+
+
+def sample_walking_path(
+    world: WalkingWorld,
+    start: Pose2D,
+    goal: Goal,
+    *,
+    rng: np.random.Generator,
+    budget: Budget = WALKING_BUDGET,
+    ignore: Collection[str] = (),
+    planner: str = "rrtconnect",
+    cache: WalkingCache | None = None,
+    prove: bool = True,
+    step_m: float = CHECK_STEP,
+) -> Outcome[WalkingPath]:
+    """A collision-free walking path from ``start`` to ``goal`` (a pose, or a `GoalRegion`)
+    with the objects ``ignore`` absent.
+
+    Args:
+        world: the `WalkingWorld`.
+        rng: draws the goal poses tried in a goal region.
+        budget: ``attempts`` planner runs at most (see `FIRST_ATTEMPT_CHECKS`); ``time_s``
+            wall-clock seconds for planning (the complete check, when it runs, comes on top).
+        planner: a name in `envmanip_tamp.backends.ompl_planning.SE2_PLANNERS`.
+        cache: clearance fields and grids shared between calls (see `WalkingCache`).
+        prove: run the complete check when planning fails.
+        step_m: the planner's motion check step (m, SE(2) distance); the returned path is
+            certified collision-free between its checked poses, not only at them.
+
+    Returns:
+        The path (its waypoints start at ``start`` and end in the goal region), or a failure:
+        ``COLLISION`` (the start collides), ``PROVEN_NO_PATH`` (with the proof's statement in
+        the detail), ``NO_PATH`` (the budget ran out; the grid did not rule a path out).
+    """
+    t0 = time.perf_counter()
+    deadline = t0 + budget.time_s
+    ignore = frozenset(ignore)
+    region = _as_region(goal)
+    validity = WalkingValidity(world, ignore, cache=cache)
+    radius = validity.radius
+
+    def prove_now() -> PathProof:
+        return path_exists_proof(world, start, region, ignore=ignore, cache=cache)
+
+    def failed(failure: Failure, detail: str) -> Outcome[WalkingPath]:
+        return Outcome.fail(failure, f"{detail} [{validity.checks} checks, {time.perf_counter() - t0:.3f} s]")
+
+    def done(path: np.ndarray, how: str) -> Outcome[WalkingPath]:
+        return Outcome(WalkingPath.from_array(path),
+                       detail=f"{how} [{validity.checks} checks, {time.perf_counter() - t0:.3f} s]")
+
+    if not validity(start.x, start.y, start.yaw):
+        return failed(Failure.COLLISION, "the robot collides at the start pose")
+    if isinstance(goal, Pose2D) or (region.position_tolerance == 0.0 and region.yaw is not None):
+        candidates = [Pose2D(region.x, region.y, wrap_angle(region.yaw if region.yaw is not None else 0.0))]
+    else:
+        candidates = region.candidates(rng, GOAL_CANDIDATES, prefer_yaw=start.yaw)
+    goals = [g for g in candidates if validity(g.x, g.y, g.yaw)]
+    cached = _cached_proof(world, start, region, ignore, cache) if prove else None
+    if cached is not None and cached.no_path:
+        return failed(Failure.PROVEN_NO_PATH, cached.detail)
+    if not goals:
+        proof = cached or (prove_now() if prove else None)
+        if proof is not None and proof.no_path:
+            return failed(Failure.PROVEN_NO_PATH, proof.detail)
+        return failed(Failure.NO_PATH, f"none of {len(candidates)} goal poses tried is collision-free")
+
+    s = np.array(start.as_tuple())
+    for g in goals[:1]:
+        straight = np.array([s, g.as_tuple()])
+        if validity.path_valid(straight, step_m) and validity.path_certified(straight):
+            return done(straight, "straight walk")
+
+    proof = cached
+    resolution = step_m
+    goal_list = [g.as_tuple() for g in goals]
+    cap = STRICT_CHECKS
+    validity.exempt = ((start.x, start.y), *((g.x, g.y) for g in goals))
+    for attempt in range(max(1, budget.attempts)):
+        remaining = deadline - time.perf_counter()
+        if remaining <= 0.0 and attempt > 0:
+            break
+        # the first run plans on the clearance field alone (strict), later runs use the world
+        validity.strict = attempt < STRICT_ATTEMPTS
+        plan = plan_se2(validity, start.as_tuple(), goal_list, world.bounds, planner=planner,
+                        time_limit_s=max(remaining, 0.0), max_checks=cap,
+                        validity_resolution_m=resolution, heading_weight_m=radius, range_m=PLANNER_RANGE,
+                        motion_valid=lambda a, b: validity.motion_valid(a, b, resolution))
+        validity.strict = False
+        cap = FIRST_ATTEMPT_CHECKS if attempt + 1 == STRICT_ATTEMPTS else 2 * cap
+        if plan.exact:
+            for path, how in ((plan.path, "planned, shortcut"), (plan.raw_path, "planned")):
+                if validity.path_certified(path):
+                    mode = "clearance field" if attempt < STRICT_ATTEMPTS else "collision checks"
+                    return done(path, f"{how} ({plan.planner} on the {mode}, run {attempt + 1})")
+            resolution /= 2.0  # it failed validation: plan again, checking motions finer
+            continue
+        if prove and proof is None and attempt + 1 >= STRICT_ATTEMPTS + PROVE_AFTER_ATTEMPTS:
+            proof = prove_now()
+            if proof.no_path:
+                return failed(Failure.PROVEN_NO_PATH, proof.detail)
+    if prove and proof is None:
+        proof = prove_now()
+        if proof.no_path:
+            return failed(Failure.PROVEN_NO_PATH, proof.detail)
+    why = f"; {proof.detail}" if proof is not None else ""
+    return failed(Failure.NO_PATH, f"the planner found no path within its budget{why}")

@@ -1,0 +1,316 @@
+"""The reachable area (paper Fig. 6): a coarse map built for real, its cells re-solved by the
+IK sampler, its cache (round trip, key, stale and broken files) and its drawing."""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+from envmanip_tamp.samplers import reachable_area as ra
+from envmanip_tamp.samplers.base import Budget
+from envmanip_tamp.samplers.reachable_area import (
+    GridSpec,
+    ReachableArea,
+    build_reachable_area,
+    cache_key,
+    cache_path,
+    default_cache_dir,
+    draw_reachable_area,
+    load_or_build,
+    load_reachable_area,
+    mirror_joints,
+    save_reachable_area,
+    to_stance_frame,
+)
+from envmanip_tamp.samplers.whole_body_ik import (
+    HandWorldTarget,
+    seed_from_area,
+    solve_grasp_posture,
+)
+from envmanip_tamp.world.robot import load_robot_description
+from envmanip_tamp.world.shapes import Pose2D
+
+GEOMETRY = Path(__file__).resolve().parents[2] / "geometry"
+# Coarse (0.1 m), from the body to well beyond arm's length ahead, at chest height.
+GRID = GridSpec(x=(0.0, 1.4), y=(-0.3, 0.3), z=(0.5, 1.1), step=0.1)
+
+
+@pytest.fixture(scope="module")
+def robot() -> PinocchioRobot:
+    description = load_robot_description(GEOMETRY / "robots" / "hrp2.yaml",
+                                         allowed_roots=[GEOMETRY])
+    return PinocchioRobot(description)
+
+
+@pytest.fixture(scope="module")
+def built(robot):
+    calls: list[tuple[int, int]] = []
+    area = build_reachable_area(robot, grid=GRID, progress=lambda d, t: calls.append((d, t)),
+                                workers=1)
+    return area, calls
+
+
+@pytest.fixture(scope="module")
+def area(built) -> ReachableArea:
+    return built[0]
+
+
+def test_map_layout(area, robot):
+    assert area.grid.shape == (15, 7, 7)
+    assert set(area.maps) == {"right", "left"}
+    for hand, cells in area.maps.items():
+        assert cells.dtype == bool and cells.shape == GRID.shape
+        assert not cells.flags.writeable
+        assert 0 < area.count(hand) < cells.size
+    assert area.robot_hash == cache_key(robot.description, GRID)
+    assert area.robot_name == "hrp2"
+
+
+def test_progress_runs_to_the_total(built):
+    _, calls = built
+    totals = {total for _, total in calls}
+    assert len(totals) == 1
+    done = [d for d, _ in calls]
+    assert done[0] == 0 and done == sorted(done) and done[-1] == totals.pop()
+
+
+def test_hands_mirror_each_other(area, robot):
+    """hrp2 is left-right symmetric, so the left map is the right one mirrored."""
+    assert mirror_joints(robot) is not None
+    assert np.array_equal(area.maps["left"], area.maps["right"][:, ::-1, :])
+    assert area.contains("right", (0.3, -0.2, 0.9)) and area.contains("left", (0.3, 0.2, 0.9))
+
+
+def test_points_clearly_out_of_reach_are_not_marked(area, robot):
+    reach = {hand: area.points(hand)[:, 0].max() for hand in area.maps}
+    for hand in area.maps:
+        assert 0.6 <= reach[hand] <= 1.2  # the arm is 0.6 m long; the body leans ~0.4 m
+        for x in (1.3, 1.4):
+            for y in (-0.2, 0.0, 0.2):
+                assert not area.contains(hand, (x, y, 0.8)), (hand, x, y)
+        assert not area.contains(hand, (3.0, 0.0, 0.8))  # off the grid
+        assert not area.contains(hand, (0.3, 0.0, 2.5))
+    # And the IK indeed fails there.
+    outcome = solve_grasp_posture(robot, Pose2D(0.0, 0.0, 0.0),
+                                  [HandWorldTarget("right", (1.4, -0.2, 0.8))],
+                                  rng=np.random.default_rng(0), budget=Budget(4, 1.0))
+    assert not outcome.ok
+
+
+def test_reachable_cells_are_reached_when_solved_again(area, robot):
+    """A sample of marked cells, at a turned stance: the IK sampler reaches every one."""
+    stance = Pose2D(2.0, 1.0, 2.5)
+    rng = np.random.default_rng(11)
+    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
+    for hand in area.maps:
+        cells = area.points(hand)
+        for x, y, z in cells[rng.choice(len(cells), size=6, replace=False)]:
+            point = (stance.x + c * x - s * y, stance.y + s * x + c * y, z)
+            assert area.contains_world(hand, point, stance)
+            outcome = solve_grasp_posture(robot, stance, [HandWorldTarget(hand, point)],
+                                          rng=np.random.default_rng(0), budget=Budget(10, 2.0))
+            assert outcome.ok, (hand, (x, y, z), outcome)
+            q = outcome.value.configuration()
+            assert np.linalg.norm(robot.hand_poses(q)[hand].translation - point) < 0.005
+            assert robot.com_margin(q) >= 0.02
+
+
+def test_grid_indexing():
+    grid = GridSpec(x=(0.0, 1.0), y=(-0.5, 0.5), z=(0.0, 0.2), step=0.1)
+    assert grid.shape == (11, 11, 3)
+    assert grid.index((0.0, -0.5, 0.0)) == (0, 0, 0)
+    assert grid.index((0.96, 0.04, 0.14)) == (10, 5, 1)
+    assert grid.index((1.06, 0.0, 0.0)) is None and grid.index((0.5, -0.56, 0.0)) is None
+    assert grid.centre((10, 5, 1)) == pytest.approx([1.0, 0.0, 0.1])
+    with pytest.raises(ValueError):
+        GridSpec(step=0.0)
+    with pytest.raises(ValueError):
+        GridSpec(x=(1.0, 0.0))
+
+
+def test_stance_frame():
+    stance = Pose2D(1.0, 2.0, math.pi / 2)
+    assert to_stance_frame((1.0, 3.0, 0.7), stance) == pytest.approx([1.0, 0.0, 0.7])
+    assert to_stance_frame((0.0, 2.0, 0.0), stance) == pytest.approx([0.0, 1.0, 0.0])
+
+
+# --- the cache -----------------------------------------------------------------------------
+
+def test_cache_round_trip(area, tmp_path):
+    path = tmp_path / "deep" / "map.npz"
+    save_reachable_area(area, path)
+    again = load_reachable_area(path, area.robot_hash)
+    assert again == area
+    assert again.grid == area.grid and again.robot_name == "hrp2"
+    assert load_reachable_area(path, "another key") is None
+    assert [p.name for p in path.parent.iterdir()] == ["map.npz"]  # no temporary left
+
+
+def test_load_or_build_uses_the_cache(area, robot, tmp_path, monkeypatch):
+    save_reachable_area(area, cache_path(robot.description, GRID, tmp_path))
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("the cached map should have been used")
+
+    monkeypatch.setattr(ra, "build_reachable_area", no_build)
+    assert load_or_build(robot, tmp_path, grid=GRID) == area
+
+
+def test_load_or_build_builds_and_writes_once(robot, tmp_path, monkeypatch):
+    grid = GridSpec(x=(0.2, 0.4), y=(-0.3, -0.1), z=(0.8, 1.0), step=0.1)
+    built = load_or_build(robot, tmp_path, grid=grid, workers=1)
+    assert built.count("right") == 27  # every cell, and no mirror: the grid is one-sided
+    assert cache_path(robot.description, grid, tmp_path).is_file()
+    monkeypatch.setattr(ra, "build_reachable_area", None)  # a second build would fail
+    assert load_or_build(robot, tmp_path, grid=grid) == built
+
+
+def test_key_changes_with_the_robot_files(robot, tmp_path):
+    folder = tmp_path / "robots"
+    folder.mkdir()
+    for name in ("hrp2.yaml", "hrp2.urdf"):
+        shutil.copy(GEOMETRY / "robots" / name, folder / name)
+
+    def key() -> str:
+        return cache_key(load_robot_description(folder / "hrp2.yaml", allowed_roots=[tmp_path]),
+                         GRID)
+
+    original = key()
+    assert original == cache_key(robot.description, GRID)  # the content counts, not the path
+    with open(folder / "hrp2.yaml", "a", encoding="utf-8") as handle:
+        handle.write("# edited\n")
+    edited_description = key()
+    urdf = folder / "hrp2.urdf"
+    urdf.write_text(urdf.read_text(encoding="utf-8").replace('<mass value="0.4"/>',
+                                                             '<mass value="0.41"/>', 1),
+                    encoding="utf-8")
+    edited_urdf = key()
+    assert len({original, edited_description, edited_urdf}) == 3
+    assert cache_key(robot.description, GridSpec(step=0.1)) != original
+    # A map cached for the old files is not loaded for the new ones.
+    description = load_robot_description(folder / "hrp2.yaml", allowed_roots=[tmp_path])
+    assert cache_path(description, GRID, tmp_path) != cache_path(robot.description, GRID, tmp_path)
+
+
+def test_broken_cache_files_are_ignored(tmp_path):
+    path = tmp_path / "map.npz"
+    assert load_reachable_area(path) is None
+    path.write_bytes(b"not a zip file")
+    assert load_reachable_area(path) is None
+    np.savez(path, key=np.array("k"))  # missing fields
+    assert load_reachable_area(path) is None
+
+
+def test_default_cache_dir(monkeypatch, tmp_path):
+    monkeypatch.setenv("ENVMANIP_CACHE", str(tmp_path / "a"))
+    assert default_cache_dir() == tmp_path / "a"
+    monkeypatch.delenv("ENVMANIP_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert default_cache_dir() == tmp_path / "xdg" / "envmanip-tamp"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert default_cache_dir() == tmp_path / ".cache" / "envmanip-tamp"
+
+
+# --- drawing -------------------------------------------------------------------------------
+
+def test_draw_top_view(area):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.colors as mcolors
+    import matplotlib.pyplot as plt
+
+    figure, ax = plt.subplots()
+    try:
+        band = (0.75, 0.85)
+        right = draw_reachable_area(ax, area, "right", z_band=band)
+        left = draw_reachable_area(ax, area, "left", z_band=band, stance=Pose2D(1.0, 0.0, 0.5))
+        columns = area.maps["right"][:, :, 3].any()  # z = 0.8 is layer 3
+        assert columns and len(right.get_paths()) == int(area.maps["right"][:, :, 3].sum())
+        assert mcolors.to_hex(right.get_facecolor()[0]) == ra.HAND_COLOURS["right"]
+        assert mcolors.to_hex(left.get_facecolor()[0]) == ra.HAND_COLOURS["left"]
+        # Drawn at the stance: the squares are turned and moved with it.
+        vertices = np.vstack([p.vertices for p in left.get_paths()])
+        assert vertices[:, 0].min() > 0.7
+        empty = draw_reachable_area(ax, area, "right", z_band=(5.0, 6.0))
+        assert len(empty.get_paths()) == 0
+    finally:
+        plt.close(figure)
+
+
+@pytest.mark.slow
+def test_worker_processes_give_the_same_map(robot, area):
+    assert build_reachable_area(robot, grid=GRID, workers=2) == area
+
+
+# --- the postures kept as IK seeds ---------------------------------------------------------
+
+def test_kept_postures_reach_their_cells(area, robot):
+    """Each hand's kept posture (the left ones mirrored from the right) puts the hand on its
+    cell's centre, balanced, soles at the stance, within the limits."""
+    rng = np.random.default_rng(3)
+    standing = robot.foot_sole_poses(robot.nominal_configuration())
+    lower, upper = robot.joint_limits()
+    for hand in area.maps:
+        cells = area.points(hand)
+        assert area.postures[hand].shape == (len(cells), robot.nq)
+        for centre in cells[rng.choice(len(cells), size=8, replace=False)]:
+            q = area.posture(hand, centre)
+            assert np.linalg.norm(robot.hand_poses(q)[hand].translation - centre) < 0.005
+            for side, pose in robot.foot_sole_poses(q).items():
+                assert np.linalg.norm(pose.translation - standing[side].translation) < 0.001
+            assert robot.com_margin(q) >= 0.02 - 1e-6  # float32 storage
+            assert np.all(q[7:] >= lower - 1e-6) and np.all(q[7:] <= upper + 1e-6)
+    assert area.posture("right", (1.4, 0.0, 0.8)) is None  # not reachable
+    assert area.posture("right", (9.0, 0.0, 0.8)) is None  # off the grid
+
+
+def test_seed_from_area_places_the_posture_at_the_stance(area, robot):
+    stance = Pose2D(-1.0, 2.0, -2.0)
+    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
+    local = {"right": (0.42, -0.18, 0.79), "left": (0.38, 0.12, 0.83)}
+    targets = [HandWorldTarget(hand, (stance.x + c * x - s * y, stance.y + s * x + c * y, z))
+               for hand, (x, y, z) in local.items()]
+    seed = seed_from_area(robot, area, stance, targets)
+    standing = robot.foot_sole_poses(robot.nominal_configuration(stance.as_tuple()))
+    for side, pose in robot.foot_sole_poses(seed).items():
+        assert np.linalg.norm(pose.translation - standing[side].translation) < 0.001, side
+    right = robot.hand_poses(seed)["right"].translation
+    assert np.linalg.norm(right - targets[0].position) < 0.06  # within its cell (0.1 m)
+    outcome = solve_grasp_posture(robot, stance, targets, rng=np.random.default_rng(0),
+                                  budget=Budget(4, 1.0), seed_q=seed)
+    assert outcome.ok
+    assert seed_from_area(robot, area, stance,
+                          [HandWorldTarget("right", (50.0, 0.0, 0.8))]) is None
+
+
+def test_map_without_postures_round_trips(area, tmp_path):
+    bare = ReachableArea(area.grid, area.maps, area.robot_hash, area.robot_name)
+    assert bare != area and bare.posture("right", (0.3, -0.2, 0.9)) is None
+    save_reachable_area(bare, tmp_path / "bare.npz")
+    assert load_reachable_area(tmp_path / "bare.npz") == bare
+
+
+# --- the tool --------------------------------------------------------------------------------
+
+def test_build_tool_builds_then_finds_the_cache(tmp_path, capsys):
+    import runpy
+
+    tool = runpy.run_path(str(Path(__file__).resolve().parents[2] / "tools"
+                              / "build_reachable_area.py"))
+    args = ["hrp2", "--step", "0.3", "--cache-dir", str(tmp_path), "--workers", "1"]
+    assert tool["main"](args) == 0
+    out = capsys.readouterr()
+    assert "reachable: right" in out.out and "100%" in out.err
+    (written,) = tmp_path.glob("reachable-hrp2-*.npz")
+    assert load_reachable_area(written) is not None
+    assert tool["main"](args) == 0
+    assert "already cached" in capsys.readouterr().out
+    assert tool["main"]([str(tmp_path / "missing.yaml"), "--cache-dir", str(tmp_path)]) == 2
+    assert "error:" in capsys.readouterr().err
