@@ -48,7 +48,8 @@ def lab():
 def _free_pose(world, rng, ignore) -> Pose2D:
     (x0, y0), (x1, y1) = world.bounds
     while True:
-        p = Pose2D(float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)), float(rng.uniform(-math.pi, math.pi)))
+        p = Pose2D(float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
+                   float(rng.uniform(-math.pi, math.pi)))
         if not world.footprint_collides(p, ignore=ignore):
             return p
 
@@ -64,7 +65,8 @@ def queries(lab):
     out = [(scene.start, goal, ROUTE_1), (scene.start, goal, ROUTE_2)]
     spec = GridSpec(0.02, 64, *scene.bounds)
     for ignore in ((), ROUTE_1, ROUTE_2):
-        grid = build_grid(world.obstacle_footprints(ignore=ignore), spec, tuple(world.footprint), mode="optimistic")
+        obstacles = world.obstacle_footprints(ignore=ignore)
+        grid = build_grid(obstacles, spec, tuple(world.footprint), mode="optimistic")
         kept = 0
         while kept < 10:
             a, b = _free_pose(world, rng, ignore), _free_pose(world, rng, ignore)

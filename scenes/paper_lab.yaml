@@ -86,7 +86,8 @@ movable:
   - {name: red_chair_2, type: chair, pose: [5.45, 1.5, 0.0]}
   - {name: red_chair_3, type: chair, pose: [7.55, 1.5, 0.0]}
   - {name: blue_trash_box_4, type: trash_box, pose: [0.35, 2.6, 0.0]}
-  - {name: brown_box_5, type: box, pose: [4.2, 1.5, 1.5708]}
+  # brown_box_5 stands in the mouth of gap_A (west side), where the robot can reach it
+  - {name: brown_box_5, type: box, pose: [3.84, 1.5, 1.5708]}
   - {name: green_trash_box_6, type: trash_box, pose: [9.6, 7.55, 0.0]}
   - {name: blue_trash_box_7, type: trash_box, pose: [5.45, 7.3, 0.0]}
   - {name: table_8, type: table, pose: [5.85, 5.1, 1.5708]}

@@ -139,7 +139,8 @@ def planner_info(name: str) -> PlannerInfo:
     try:
         return SE2_PLANNERS[name]
     except KeyError:
-        raise ValueError(f"unknown SE(2) planner {name!r}; known: {', '.join(sorted(SE2_PLANNERS))}") from None
+        known = ", ".join(sorted(SE2_PLANNERS))
+        raise ValueError(f"unknown SE(2) planner {name!r}; known: {known}") from None
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -238,7 +239,8 @@ def plan_se2(
         raise ValueError(f"unknown path simplification {simplify!r}; known: {', '.join(SIMPLIFIERS)}")
     if validity_resolution_m <= 0 or heading_weight_m <= 0:
         raise ValueError("validity_resolution_m and heading_weight_m must be > 0")
-    goal_array = np.array([[float(g[0]), float(g[1]), _wrap(g[2])] for g in goals], dtype=float).reshape(-1, 3)
+    goal_array = np.array([[float(g[0]), float(g[1]), _wrap(g[2])] for g in goals], dtype=float)
+    goal_array = goal_array.reshape(-1, 3)
     if len(goal_array) == 0:
         raise ValueError("plan_se2 needs at least one goal pose")
     sx, sy, syaw = float(start[0]), float(start[1]), _wrap(start[2])
@@ -282,7 +284,8 @@ class _CallableMotionValidator(ob.MotionValidator):
         return self._motion_valid((a.getX(), a.getY(), a.getYaw()), (b.getX(), b.getY(), b.getYaw()))
 
 
-def interpolate_se2(a: Sequence[float], b: Sequence[float], resolution: float, heading_weight: float) -> np.ndarray:
+def interpolate_se2(a: Sequence[float], b: Sequence[float], resolution: float,
+                    heading_weight: float) -> np.ndarray:
     """The (n, 3) poses of the straight SE(2) motion from ``a`` to ``b`` (heading turning the
     short way), ``a`` excluded and ``b`` included, ``n = ceil(distance / resolution)`` (at
     least 1) with ``distance = |dxy| + heading_weight |dyaw|`` (m). Yaw is in [-pi, pi)."""

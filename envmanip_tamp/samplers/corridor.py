@@ -97,10 +97,11 @@ class Corridor:
         for other in corridors[1:]:
             if (other.length, other.width) != (first.length, first.width):
                 raise ValueError("corridors of different footprints or margins cannot be merged")
-        return cls(np.concatenate([c.poses for c in corridors]), first.length, first.width, first.margin_m,
-                   first.step_m, np.concatenate([c.centres for c in corridors]),
-                   np.concatenate([c.axes for c in corridors]), np.concatenate([c.corners for c in corridors]),
-                   np.concatenate([c.boxes for c in corridors]))
+        def joined(attribute: str) -> np.ndarray:
+            return np.concatenate([getattr(c, attribute) for c in corridors])
+
+        return cls(joined("poses"), first.length, first.width, first.margin_m, first.step_m,
+                   joined("centres"), joined("axes"), joined("corners"), joined("boxes"))
 
     def __len__(self) -> int:
         return len(self.poses)

@@ -144,7 +144,8 @@ def _within(fp: Footprint, pts: np.ndarray, inflate: float) -> np.ndarray:
     if candidates.size:
         p = pts[candidates]
         seg = edges[None, :, :]
-        t = np.clip(np.einsum("nkd,kd->nk", p[:, None, :] - v[None], edges) / np.einsum("kd,kd->k", edges, edges), 0, 1)
+        along = np.einsum("nkd,kd->nk", p[:, None, :] - v[None], edges)
+        t = np.clip(along / np.einsum("kd,kd->k", edges, edges), 0, 1)
         closest = v[None] + t[..., None] * seg
         d = np.linalg.norm(p[:, None, :] - closest, axis=2).min(axis=1)
         near[candidates] = d <= inflate
@@ -325,6 +326,14 @@ class ClearanceField:
     lower: tuple[float, float]
     resolution: float
     distance: np.ndarray
+    _memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def as_list(self) -> list[float]:
+        """``distance`` flattened (row ``ix``, then ``iy``) into a Python list, for fast
+        scalar lookups; computed once per field."""
+        if "list" not in self._memo:
+            self._memo["list"] = self.distance.ravel().tolist()
+        return self._memo["list"]
 
     @property
     def slack(self) -> float:

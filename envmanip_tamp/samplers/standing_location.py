@@ -21,7 +21,13 @@ import numpy as np
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
 from envmanip_tamp.samplers.reachable_area import ReachableArea
-from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget, Posture, grasp_targets, solve_grasp_posture
+from envmanip_tamp.samplers.whole_body_ik import (
+    HandWorldTarget,
+    Posture,
+    grasp_targets,
+    seed_from_area,
+    solve_grasp_posture,
+)
 from envmanip_tamp.world.object_types import GraspSpec
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
@@ -121,25 +127,31 @@ def search_standing_location(
     def error(pose: Pose2D) -> float:
         return 0.0 if preferred_heading is None else abs(wrap_angle(pose.yaw - preferred_heading))
 
-    # closest heading first, then the most comfortable (squarest, least sideways) candidate
-    order = sorted(range(len(candidates)),
-                   key=lambda i: (round(error(candidates[i][0]), 6), i))
-    free = [i for i in order if footprint_free(candidates[i][0])]
+    free = [i for i in range(len(candidates)) if footprint_free(candidates[i][0])]
     if not free:
         return Outcome.fail(Failure.COLLISION, f"all {len(candidates)} stance candidates collide")
+    # Closest heading first, then the squarest, least sideways candidate (generation order).
+    # A grasp whose stances failed IK is tried again only after the other grasps: stances
+    # of one grasp fail alike (its arms reach into the same wall).
+    failed_grasps: dict[str, int] = {}
     failures: dict[str, int] = {}
+    remaining = set(free)
     tried = 0
-    for i in free:
-        if tried >= budget.attempts or (tried and time.perf_counter() > deadline):
-            break
+    while remaining and tried < budget.attempts and not (tried and time.perf_counter() > deadline):
+        i = min(remaining, key=lambda k: (failed_grasps.get(candidates[k][1].name, 0),
+                                          round(error(candidates[k][0]), 6), k))
+        remaining.discard(i)
         pose, grasp, targets = candidates[i]
         tried += 1
-        outcome = solve_grasp_posture(robot, pose, targets, rng=rng, budget=IK_BUDGET, collides=collides)
+        seed = seed_from_area(robot, area, pose, targets)
+        outcome = solve_grasp_posture(robot, pose, targets, rng=rng, budget=IK_BUDGET, collides=collides,
+                                      seed_q=seed)
         if outcome.ok:
             return Outcome.success(Stance(pose, grasp, targets, outcome.value, error(pose)))
         failures[str(outcome.failure)] = failures.get(str(outcome.failure), 0) + 1
+        failed_grasps[grasp.name] = failed_grasps.get(grasp.name, 0) + 1
     reason = max(failures, key=failures.get) if failures else str(Failure.BUDGET)
     detail = f"{tried} of {len(free)} free candidates tried with IK: " + ", ".join(
         f"{n} {k}" for k, n in sorted(failures.items()))
-    return Outcome.fail(Failure(reason) if tried >= len(free) else Failure.BUDGET, detail)
+    return Outcome.fail(Failure(reason) if not remaining else Failure.BUDGET, detail)
 

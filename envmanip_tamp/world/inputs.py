@@ -7,6 +7,7 @@ from pathlib import Path
 
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.resources import geometry_roots
+from envmanip_tamp.samplers.registry import check_domain_samplers
 from envmanip_tamp.symbolic import Domain, parse_domain
 from envmanip_tamp.world.scene import Scene, load_scene
 
@@ -34,7 +35,8 @@ def movable_types(domain: Domain) -> list[str]:
 
 
 def load_inputs(domain_path: Path, scene_path: Path) -> Inputs:
-    """Parse the domain, then load the scene against its types.
+    """Parse the domain (and check that its samplers are implemented), then load the
+    scene against its types.
 
     Raises:
         InputError: every problem of the domain, or of the scene.
@@ -44,6 +46,7 @@ def load_inputs(domain_path: Path, scene_path: Path) -> Inputs:
     if not domain_path.is_file():
         raise InputError.at(domain_path, "file not found", expected="a PDDL domain file")
     domain = parse_domain(domain_path)
+    check_domain_samplers(domain)
     roots = geometry_roots(domain_path)
     scene = load_scene(
         scene_path,

@@ -216,7 +216,7 @@ def test_every_planner_finds_an_exact_valid_path(planner):
     world = gap_world(0.8)
     validity = WalkingValidity(world)
     plan = plan_se2(validity, (1.0, 0.8, 0.0), [(3.0, 2.2, 1.0)], world.bounds, planner=planner,
-                    time_limit_s=0.3 if SE2_PLANNERS[planner].optimizing else 2.0,
+                    time_limit_s=0.15 if SE2_PLANNERS[planner].optimizing else 2.0,
                     heading_weight_m=RADIUS, motion_valid=validity.motion_valid)
     assert plan.exact and plan.goal_index == 0
     assert np.allclose(plan.path[0], (1.0, 0.8, 0.0))
@@ -395,7 +395,8 @@ def test_the_proof_only_rules_out_paths_of_small_clearance(gap):
     world = gap_world(gap)
     start, goal = Pose2D(1.0, 1.5, 0.0), Pose2D(3.0, 1.5, 0.0)
     proof = path_exists_proof(world, start, goal)
-    out = sample(world, start, goal, prove=False, budget=Budget(attempts=8, time_s=3.0 if gap >= 0.45 else 1.0))
+    seconds = 3.0 if gap >= 0.45 else 1.0 if gap > 0.36 else 0.3
+    out = sample(world, start, goal, prove=False, budget=Budget(attempts=8, time_s=seconds))
     if out.ok:
         assert_dense_valid(world, out.value)
         tightest = min(clearance(world, Pose2D(*p)) for p in densify(out.value, 0.01, RADIUS)

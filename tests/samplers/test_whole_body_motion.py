@@ -10,14 +10,15 @@ import math
 import subprocess
 import sys
 import textwrap
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot, polygon_margin
+from envmanip_tamp.backends.whole_body_ik import IkSettings, solve_ik, standing_problem
 from envmanip_tamp.samplers.base import Budget, Failure
-from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget, grasp_targets, solve_grasp_posture
 from envmanip_tamp.samplers.motion_phases import (
     LIFT_HEIGHT,
     PRE_GRASP_DISTANCE,
@@ -26,6 +27,12 @@ from envmanip_tamp.samplers.motion_phases import (
     lift_motion,
     reach_motion,
     release_motion,
+)
+from envmanip_tamp.samplers.whole_body_ik import (
+    HandWorldTarget,
+    grasp_targets,
+    hand_tasks,
+    solve_grasp_posture,
 )
 from envmanip_tamp.samplers.whole_body_motion import (
     PostureSequence,
@@ -295,11 +302,6 @@ def test_check_posture_detects_a_com_outside_the_margin(robot):
     """A posture leaning forward at the hips, soles on the floor, found by the IK with
     balance relaxed (hands far ahead and low)."""
     stance = FREE_STANCE
-    from dataclasses import replace
-
-    from envmanip_tamp.backends.whole_body_ik import IkSettings, solve_ik, standing_problem
-    from envmanip_tamp.samplers.whole_body_ik import hand_tasks
-
     targets = targets_at(stance, [("right", (0.9, -0.2, 0.3), None), ("left", (0.9, 0.2, 0.3), None)])
     problem = standing_problem(robot, stance.as_tuple(), hand_tasks(robot, targets))
     result = solve_ik(robot, problem, problem.nominal, replace(IkSettings(), enforce_balance=False,
