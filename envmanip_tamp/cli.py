@@ -52,11 +52,39 @@ def _cmd_render(args: argparse.Namespace) -> int:
     inputs = load_inputs(Path(args.domain), Path(args.scene))
     plan = read_plan(Path(args.plan)) if args.plan else None
     if args.view == "3d":
+        if args.reachable_area:
+            raise InputError.at(out, "--reachable-area is drawn on the top view only", field="--view",
+                                expected="--view top")
         render_3d(inputs.scene, out, plan=plan)
     else:
-        render_top_down(inputs.scene, out, plan=plan)
+        area = _reachable_area(inputs.scene) if args.reachable_area else None
+        render_top_down(inputs.scene, out, plan=plan, reachable_area=area)
     print(f"wrote {out}")
     return EXIT_OK
+
+
+def _reachable_area(scene):
+    """The robot's reachable area, from the cache or built now with a progress bar."""
+    from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+    from envmanip_tamp.samplers.reachable_area import load_or_build
+
+    return load_or_build(PinocchioRobot(scene.robot), progress=_progress_bar("reachable area"))
+
+
+def _progress_bar(label: str):
+    """A progress callback ``(done, total)`` drawing a bar on stderr when it is a terminal."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        width = 30
+        filled = int(width * done / max(total, 1))
+        sys.stderr.write(f"\r{label}: [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
@@ -87,6 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("-o", "--output", metavar="OUT.png", required=True, help="the PNG to write")
     render.add_argument("--view", choices=RENDER_VIEWS, default="top",
                         help="top: top-down map (default); 3d: PyBullet camera view with the robot")
+    render.add_argument("--reachable-area", action="store_true",
+                        help="draw the hands' reachable area around the robot at its start (paper Fig. 6)")
     render.add_argument("--domain", metavar="DOMAIN", default=None,
                         help="domain declaring the scene's object types (default: the shipped one)")
 

@@ -31,6 +31,7 @@ from matplotlib.ticker import MultipleLocator
 
 from envmanip_tamp.atomic import atomic_output
 from envmanip_tamp.errors import InputError
+from envmanip_tamp.samplers.reachable_area import ReachableArea, draw_reachable_area
 from envmanip_tamp.plan.labels import Box2, Label, LabelLayout, place_labels
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, Plan, WalkStep
 from envmanip_tamp.world.footprint import Footprint
@@ -495,6 +496,8 @@ def render_top_down(
     dpi: int = 150,
     grasps: bool = False,
     footprints: bool = True,
+    reachable_area: ReachableArea | None = None,
+    reach_height: float = 0.8,
 ) -> None:
     """Write a top-down figure of the scene (and plan) to ``out``, atomically.
 
@@ -509,6 +512,8 @@ def render_top_down(
         dpi: resolution of raster output, dots per inch.
         grasps: mark the objects' grasp points.
         footprints: draw robot footprints along the walking paths.
+        reachable_area: draw each hand's reachable area (paper Fig. 6: green right, yellow
+            left) around the robot at its start, in a 0.1 m band at ``reach_height`` (m).
 
     Raises:
         InputError: unsupported output format, or a plan that does not fit the scene.
@@ -516,6 +521,13 @@ def render_top_down(
     out = Path(out)
     fmt = _output_format(out)
     fig = top_down_figure(scene, plan=plan, title=title, dpi=dpi, grasps=grasps, footprints=footprints)
+    if reachable_area is not None:
+        ax = fig.axes[0]
+        band = (reach_height - 0.05, reach_height + 0.05)
+        for hand in sorted(reachable_area.maps, reverse=True):
+            draw_reachable_area(ax, reachable_area, hand, z_band=band, stance=scene.start, alpha=0.35,
+                                label=f"{hand} hand reach at {reach_height:.2f} m")
+        ax.legend(loc="lower right", fontsize=7)
     with atomic_output(out) as tmp:
         fig.savefig(tmp, format=fmt, dpi=dpi)
 

@@ -79,9 +79,9 @@ class GridSpec:
     Centres run from each range's low end to its high end (inclusive) in steps of ``step``.
     """
 
-    x: tuple[float, float] = (-0.1, 0.8)
-    y: tuple[float, float] = (-0.7, 0.7)
-    z: tuple[float, float] = (0.0, 1.5)
+    x: tuple[float, float] = (-0.3, 1.1)
+    y: tuple[float, float] = (-0.9, 0.9)
+    z: tuple[float, float] = (0.0, 1.6)
     step: float = 0.05
 
     def __post_init__(self) -> None:

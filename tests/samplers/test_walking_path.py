@@ -438,8 +438,15 @@ def test_fcl_adapter_agrees_with_the_footprint_world(lab):
     rng = np.random.default_rng(0)
     for _ in range(500):
         p = Pose2D(rng.uniform(0, 10), rng.uniform(0, 8), rng.uniform(-math.pi, math.pi))
-        if abs(clearance(pure, p)) > 2e-3:  # away from the touching tolerance
+        gap = clearance(pure, p)
+        if abs(gap) > 2e-3:  # away from the touching tolerance
             assert world.footprint_collides(p) == pure.footprint_collides(p)
+        lower = pure.footprint_clearance(p)  # a lower bound on the distance FCL measures
+        assert lower <= gap + 1e-9
+        if lower > 1e-3:
+            assert world.footprint_clearance(p) >= lower - 1e-6
+        elif gap < -2e-3:
+            assert world.footprint_clearance(p) <= 0.0
 
 
 @pytest.mark.parametrize("ignore", [("brown_box_5", "red_chair_2", "red_chair_3"),
