@@ -13,7 +13,6 @@ import statistics
 import time
 
 import numpy as np
-import pytest
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.samplers.base import Budget

@@ -31,7 +31,7 @@ import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 
-from envmanip_tamp.backends.ompl_planning import DEFAULT_SEED, SIMPLIFIERS, ompl_seed, seed_ompl
+from envmanip_tamp.backends.ompl_planning import DEFAULT_SEED, SIMPLIFIERS, ompl_seed, seed_ompl, solve_within
 
 __all__ = ["JointPlan", "interpolate_joints", "plan_joint_path"]
 
@@ -201,14 +201,7 @@ def _solve(checked: Callable[[np.ndarray], bool], count: Callable[[], int], star
     planner.setProblemDefinition(pdef)
     planner.setup()
 
-    start_checks = count()
-    t0 = time.perf_counter()
-    deadline = t0 + max(float(time_limit_s), 0.0)
-    limit = None if max_checks is None else start_checks + int(max_checks)
-    ptc = ob.PlannerTerminationCondition(
-        lambda: time.perf_counter() >= deadline or (limit is not None and count() >= limit))
-    planner.solve(ptc)
-    plan_time = time.perf_counter() - t0
+    plan_time = solve_within(planner, count, time_limit_s, max_checks)
     if not pdef.hasExactSolution():
         return JointPlan("no path", None, None, plan_time, 0.0, count())
     path = pdef.getSolutionPath()

@@ -300,6 +300,22 @@ def interpolate_se2(a: Sequence[float], b: Sequence[float], resolution: float,
     return out
 
 
+def solve_within(planner: ob.Planner, count: Callable[[], int], time_limit_s: float,
+                 max_checks: int | None) -> float:
+    """Run a set-up planner until it solves, ``time_limit_s`` wall-clock seconds pass, or
+    ``count()`` (validity checks so far) grows by ``max_checks``; returns the seconds taken.
+
+    Stopping on a check count rather than on time is what makes runs reproducible."""
+    start_checks = count()
+    t0 = time.perf_counter()
+    deadline = t0 + max(float(time_limit_s), 0.0)
+    limit = None if max_checks is None else start_checks + int(max_checks)
+    ptc = ob.PlannerTerminationCondition(
+        lambda: time.perf_counter() >= deadline or (limit is not None and count() >= limit))
+    planner.solve(ptc)
+    return time.perf_counter() - t0
+
+
 def _solve(
     info: PlannerInfo,
     checked: Callable[[float, float, float], bool],
@@ -360,14 +376,7 @@ def _solve(
     planner.setProblemDefinition(pdef)
     planner.setup()
 
-    start_checks = count()
-    t0 = time.perf_counter()
-    deadline = t0 + max(float(time_limit_s), 0.0)
-    limit = None if max_checks is None else start_checks + int(max_checks)
-    ptc = ob.PlannerTerminationCondition(
-        lambda: time.perf_counter() >= deadline or (limit is not None and count() >= limit))
-    planner.solve(ptc)
-    plan_time = time.perf_counter() - t0
+    plan_time = solve_within(planner, count, time_limit_s, max_checks)
     if not pdef.hasExactSolution():
         return SE2Plan("no path", None, None, -1, info.name, plan_time, 0.0, count())
     path = pdef.getSolutionPath()
