@@ -111,6 +111,7 @@ def search_displacement_location(
     robot_free: Callable[[Pose2D], bool],
     corridors: Sequence[Corridor],
     budget: Budget,
+    release_free: Callable[[Pose2D], bool] | None = None,
 ) -> Outcome[Displacement]:
     """Find the closest pose within range that keeps every corridor free.
 
@@ -123,13 +124,16 @@ def search_displacement_location(
         robot_free: the robot's walking footprint at a pose is clear (the held object
             does not count).
         corridors: regions the object must stay off: the walk to the goal and later walks.
+        release_free: whether the robot, holding the object, may stand at a release stance
+            (its whole-body posture there is collision-free); checked last, being the
+            dearest test.
         budget: ``time_s`` bounds the search; ``attempts`` bounds the candidates whose
             carrying motion is checked.
     """
     deadline = budget.deadline()
     grip = relative(from_pose, stance)  # the robot in the object's frame, fixed while holding
     ungrip = relative(stance, from_pose)  # the object in the robot's frame
-    rejected = {"corridor": 0, "collision": 0, "robot": 0, "carry": 0}
+    rejected = {"corridor": 0, "collision": 0, "robot": 0, "carry": 0, "posture": 0}
     carried = 0
     for pose in candidate_poses(from_pose, range_m):
         if time.perf_counter() > deadline:
@@ -150,13 +154,17 @@ def search_displacement_location(
         carried += 1
         robot_path = interpolate(stance, release)
         object_path = [compose(q, ungrip) for q in robot_path]
-        if all(robot_free(q) and object_free(p) for q, p in zip(robot_path[1:], object_path[1:])):
-            if abs(wrap_angle(pose.yaw - from_pose.yaw)) < 1e-9:
-                # a pure translation: the straight segments are the motion itself
-                robot_path, object_path = [stance, release], [from_pose, pose]
-            return Outcome.success(Displacement(
-                pose, release, tuple(robot_path), tuple(object_path), from_pose.distance_to(pose)))
-        rejected["carry"] += 1
+        if not all(robot_free(q) and object_free(p) for q, p in zip(robot_path[1:], object_path[1:])):
+            rejected["carry"] += 1
+            continue
+        if release_free is not None and not release_free(release):
+            rejected["posture"] += 1
+            continue
+        if abs(wrap_angle(pose.yaw - from_pose.yaw)) < 1e-9:
+            # a pure translation: the straight segments are the motion itself
+            robot_path, object_path = [stance, release], [from_pose, pose]
+        return Outcome.success(Displacement(
+            pose, release, tuple(robot_path), tuple(object_path), from_pose.distance_to(pose)))
     return Outcome.fail(Failure.NO_CANDIDATE, _summary(rejected))
 
 

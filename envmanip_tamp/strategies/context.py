@@ -1,0 +1,83 @@
+"""The planning context of one run: the world's backends, built once, and the run's
+random generator and sampler statistics, passed explicitly to the strategies."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
+from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+from envmanip_tamp.backends.pybullet_world import PyBulletWorld
+from envmanip_tamp.samplers.base import SamplerStats
+from envmanip_tamp.samplers.reachable_area import ReachableArea, load_or_build
+from envmanip_tamp.samplers.walking_world import FclWalkingWorld, WalkingCache
+from envmanip_tamp.world.scene import Scene
+from envmanip_tamp.world.shapes import Pose2D
+
+
+@dataclass
+class PlanningContext:
+    """Everything a strategy works with. Object poses change as displacements are tried;
+    `FclCollisionWorld.saved` rolls them back.
+
+    Attributes:
+        scene: the validated scene.
+        robot: the pinocchio model of the scene's robot.
+        collision: the FCL world (footprints on the floor and 3-D robot queries).
+        bullet: the PyBullet world (self-collision of whole-body postures).
+        walking: the walking-path view of ``collision`` and its cache.
+        area: the robot's reachable area.
+        rng: the run's random generator; stats: the run's sampler statistics.
+    """
+
+    scene: Scene
+    robot: PinocchioRobot
+    collision: FclCollisionWorld
+    bullet: PyBulletWorld
+    walking: FclWalkingWorld
+    cache: WalkingCache
+    area: ReachableArea
+    rng: np.random.Generator
+    stats: SamplerStats = field(default_factory=SamplerStats)
+
+    @classmethod
+    def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None,
+              progress=None) -> "PlanningContext":
+        robot = PinocchioRobot(scene.robot)
+        collision = FclCollisionWorld(scene, robot)
+        return cls(scene, robot, collision, PyBulletWorld(scene), FclWalkingWorld(collision),
+                   WalkingCache(), area or load_or_build(robot, progress=progress),
+                   np.random.default_rng(seed))
+
+    def close(self) -> None:
+        self.bullet.close()
+
+    def self_collisions(self, q: np.ndarray) -> list[str]:
+        """Pairs of robot links in collision with each other at configuration ``q``."""
+        self.bullet.set_robot_base_transform(q[:3], q[3:7])
+        self.bullet.set_robot_joints(q[7:])
+        return [f"{c.link_a}/{c.link_b}" for c in self.bullet.self_collisions()]
+
+    def posture_collisions(self, q: np.ndarray, handled: str | None = None) -> list[str]:
+        """What a whole-body configuration collides with: scene objects (the handled object
+        excepted: the hands touch it) and the robot itself."""
+        ignore = (handled,) if handled else ()
+        return self.collision.robot_collisions(q, ignore=ignore) or self.self_collisions(q)
+
+
+def move_configuration(q: np.ndarray, source: Pose2D, target: Pose2D) -> np.ndarray:
+    """A configuration whose base stood at floor pose ``source``, carried rigidly (on the
+    floor) to ``target``: the same joints, the free-flyer moved by the same transform."""
+    dyaw = target.yaw - source.yaw
+    c, s = math.cos(dyaw), math.sin(dyaw)
+    out = np.array(q, dtype=float)
+    dx, dy = q[0] - source.x, q[1] - source.y
+    out[0] = target.x + c * dx - s * dy
+    out[1] = target.y + s * dx + c * dy
+    hz, hw = math.sin(dyaw / 2.0), math.cos(dyaw / 2.0)
+    x, y, z, w = q[3:7]
+    out[3:7] = (hw * x - hz * y, hw * y + hz * x, hw * z + hz * w, hw * w - hz * z)
+    return out
