@@ -39,6 +39,49 @@ def _cmd_check(args: argparse.Namespace) -> int:
 RENDER_VIEWS = ("top", "3d")
 
 
+def _output(path: str | None, field: str, suffix: str) -> Path | None:
+    """An output path, checked before any work so that bad input writes nothing."""
+    if path is None:
+        return None
+    out = Path(path)
+    if out.suffix.lower() != suffix:
+        raise InputError.at(out, f"the output must be a {suffix} file", field=field, expected=f"a path ending in {suffix}")
+    if not out.parent.is_dir():
+        raise InputError.at(out, "output folder does not exist", field=field, expected="an existing folder")
+    return out
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from envmanip_tamp.plan.io import write_plan
+    from envmanip_tamp.plan.render import render_top_down
+    from envmanip_tamp.planner import solve
+    from envmanip_tamp.world.inputs import load_inputs
+
+    plan_out = _output(args.output, "-o", ".json")
+    picture = _output(args.render, "--render", ".png")
+    if not args.time_limit > 0:
+        raise InputError.at("--time-limit", f"not a positive number of seconds: {args.time_limit}",
+                            expected="a time limit > 0 s")
+    inputs = load_inputs(Path(args.domain), Path(args.scene))
+    plan = solve(inputs, strategy=args.strategy, cost=args.cost, seed=args.seed, time_limit_s=args.time_limit,
+                 progress=_progress_bar("reachable area"))
+    m = plan.metrics
+    print(f"{plan.status}: scene '{plan.scene}', strategy {plan.strategy}, cost {plan.cost}, seed {plan.seed}")
+    if plan.status == "solved":
+        print(f"  displaced: {', '.join(plan.displaced) if plan.displaced else 'nothing'}")
+        print(f"  cost {m.cost:.3f}, walking distance {m.walk_distance:.2f} m, workload {m.workload:.2f}")
+    else:
+        print(f"  reason: {plan.reason}")
+    print(f"  planning time {m.planning_time_s:.2f} s, sampler calls {sum(m.sampler_calls.values())}")
+    if plan_out is not None:
+        write_plan(plan, plan_out)
+        print(f"wrote {plan_out}")
+    if picture is not None:
+        render_top_down(inputs.scene, picture, plan=plan if plan.status == "solved" else None)
+        print(f"wrote {picture}")
+    return EXIT_OK if plan.status == "solved" else EXIT_NO_PLAN
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from envmanip_tamp.plan.io import read_plan
     from envmanip_tamp.plan.render import render_3d, render_top_down
@@ -87,7 +130,27 @@ def _progress_bar(label: str):
     return show
 
 
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from envmanip_tamp.plan.io import read_plan
+    from envmanip_tamp.plan.validate import validate_plan
+    from envmanip_tamp.world.inputs import load_inputs
+
+    inputs = load_inputs(Path(args.domain), Path(args.scene))
+    plan = read_plan(Path(args.plan))
+    if plan.scene != inputs.scene.name:
+        raise InputError.at(args.plan, f"the plan is for scene '{plan.scene}'", field="scene",
+                            expected=f"a plan for '{inputs.scene.name}'")
+    violation = validate_plan(plan, inputs.scene)
+    if violation is None:
+        print(f"valid: {len(plan.steps)} steps, displaced {', '.join(plan.displaced) or 'nothing'}")
+        return EXIT_OK
+    print(f"invalid: {violation}")
+    return EXIT_NO_PLAN
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "solve": _cmd_solve,
+    "validate": _cmd_validate,
     "check": _cmd_check,
     "render": _cmd_render,
 }
@@ -105,6 +168,27 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
+    from envmanip_tamp.strategies.registry import STRATEGIES
+    from envmanip_tamp.planner import COST_VALUES
+
+    solve = sub.add_parser("solve", help="plan: which objects to displace, where, and how")
+    solve.add_argument("domain", metavar="DOMAIN", help="PDDL domain file (domains/envmanip.pddl)")
+    solve.add_argument("scene", metavar="SCENE", help="scene YAML file")
+    solve.add_argument("--strategy", choices=list(STRATEGIES), default="task-graph",
+                       help="search strategy (default: task-graph)")
+    solve.add_argument("--cost", choices=list(COST_VALUES), default="distance",
+                       help="cost criterion (default: distance)")
+    solve.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    solve.add_argument("--time-limit", type=float, default=60.0, metavar="S",
+                       help="planning time limit in seconds (default: 60)")
+    solve.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan (whatever its status)")
+    solve.add_argument("--render", metavar="PLAN.png", help="draw the plan over the scene")
+
+    validate = sub.add_parser("validate", help="replay a plan and check it")
+    validate.add_argument("domain", metavar="DOMAIN", help="PDDL domain file")
+    validate.add_argument("scene", metavar="SCENE", help="scene YAML file")
+    validate.add_argument("plan", metavar="PLAN.json", help="the plan to check")
+
     check = sub.add_parser("check", help="parse and validate a domain and a scene")
     check.add_argument("domain", metavar="DOMAIN", help="PDDL domain file (domains/envmanip.pddl)")
     check.add_argument("scene", metavar="SCENE", help="scene YAML file")
@@ -120,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--domain", metavar="DOMAIN", default=None,
                         help="domain declaring the scene's object types (default: the shipped one)")
 
-    for p in (check, render):
+    for p in (solve, validate, check, render):
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return parser
 

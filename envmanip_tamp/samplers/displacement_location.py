@@ -112,6 +112,8 @@ def search_displacement_location(
     corridors: Sequence[Corridor],
     budget: Budget,
     release_free: Callable[[Pose2D], bool] | None = None,
+    plan_carry: Callable[[Pose2D, Pose2D], Sequence[Pose2D] | None] | None = None,
+    planned_carries: int = 10,
 ) -> Outcome[Displacement]:
     """Find the closest pose within range that keeps every corridor free.
 
@@ -127,19 +129,24 @@ def search_displacement_location(
         release_free: whether the robot, holding the object, may stand at a release stance
             (its whole-body posture there is collision-free); checked last, being the
             dearest test.
+        plan_carry: where the straight carrying motion is blocked, a planner of the robot's
+            base path (the object rigidly held) from the stance to a release stance, or None;
+            tried for the first ``planned_carries`` such candidates.
         budget: ``time_s`` bounds the search; ``attempts`` bounds the candidates whose
             carrying motion is checked.
     """
     deadline = budget.deadline()
+    candidates = candidate_poses(from_pose, range_m)
+    clear = _corridor_prefilter(candidates, shape, corridors)
     grip = relative(from_pose, stance)  # the robot in the object's frame, fixed while holding
     ungrip = relative(stance, from_pose)  # the object in the robot's frame
     rejected = {"corridor": 0, "collision": 0, "robot": 0, "carry": 0, "posture": 0}
     carried = 0
-    for pose in candidate_poses(from_pose, range_m):
+    for pose, verdict in zip(candidates, clear):
         if time.perf_counter() > deadline:
             return Outcome.fail(Failure.BUDGET, _summary(rejected))
         footprint = Footprint.of_shape(shape, pose)
-        if any(c.overlaps(footprint) for c in corridors):
+        if verdict == _ON or (verdict == _UNKNOWN and any(c.overlaps(footprint) for c in corridors)):
             rejected["corridor"] += 1
             continue
         if not object_free(pose):
@@ -155,17 +162,59 @@ def search_displacement_location(
         robot_path = interpolate(stance, release)
         object_path = [compose(q, ungrip) for q in robot_path]
         if not all(robot_free(q) and object_free(p) for q, p in zip(robot_path[1:], object_path[1:])):
-            rejected["carry"] += 1
-            continue
+            planned = None
+            if plan_carry is not None and planned_carries > 0:
+                planned_carries -= 1
+                planned = plan_carry(stance, release)
+            if planned is None:
+                rejected["carry"] += 1
+                continue
+            robot_path = [q for a, b in zip(planned[:-1], planned[1:]) for q in interpolate(a, b)[:-1]]
+            robot_path.append(planned[-1])
+            object_path = [compose(q, ungrip) for q in robot_path]
+            # the plan is followed waypoint to waypoint in straight moves: check those
+            if not all(robot_free(q) for a, b in zip(robot_path, robot_path[1:]) for q in interpolate(a, b)) or \
+                    not all(object_free(p) for a, b in zip(object_path, object_path[1:]) for p in interpolate(a, b)):
+                rejected["carry"] += 1
+                continue
         if release_free is not None and not release_free(release):
             rejected["posture"] += 1
             continue
-        if abs(wrap_angle(pose.yaw - from_pose.yaw)) < 1e-9:
+        if len(robot_path) == len(interpolate(stance, release)) and abs(wrap_angle(pose.yaw - from_pose.yaw)) < 1e-9:
             # a pure translation: the straight segments are the motion itself
             robot_path, object_path = [stance, release], [from_pose, pose]
         return Outcome.success(Displacement(
             pose, release, tuple(robot_path), tuple(object_path), from_pose.distance_to(pose)))
     return Outcome.fail(Failure.NO_CANDIDATE, _summary(rejected))
+
+
+_ON, _OFF, _UNKNOWN = 0, 1, 2
+
+
+def _corridor_prefilter(candidates: Sequence[Pose2D], shape: Shape, corridors: Sequence[Corridor]) -> np.ndarray:
+    """For each candidate, whether its footprint is surely on a corridor, surely off every
+    corridor, or needs the exact test: from the distance of its centre to the nearest
+    corridor sample (a centre within the footprint's inscribed radius of a sample's centre
+    lies inside that sample; beyond both circumradii the two cannot meet)."""
+    verdict = np.full(len(candidates), _UNKNOWN, dtype=np.int8)
+    samples = [c for c in corridors if getattr(c, "centres", None) is not None and len(c.centres)]
+    if len(samples) != len(corridors) or not candidates:
+        return verdict
+    from scipy.spatial import cKDTree
+
+    centres = np.array([(p.x, p.y) for p in candidates])
+    far = np.ones(len(candidates), dtype=bool)
+    on = np.zeros(len(candidates), dtype=bool)
+    radius = shape.footprint_radius()
+    for corridor in samples:
+        distance, _ = cKDTree(corridor.centres).query(centres)
+        inner = min(corridor.length, corridor.width) / 2.0
+        outer = math.hypot(corridor.length, corridor.width) / 2.0
+        on |= distance < inner - 1e-6
+        far &= distance > outer + radius + 1e-3
+    verdict[on] = _ON
+    verdict[far & ~on] = _OFF
+    return verdict
 
 
 def _summary(rejected: dict[str, int]) -> str:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from envmanip_tamp.backends.ompl_planning import plan_se2
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, ReleaseStep, Step, WalkStep
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
 from envmanip_tamp.samplers.corridor import Corridor
@@ -30,11 +31,14 @@ from envmanip_tamp.strategies.context import PlanningContext, move_configuration
 from envmanip_tamp.world.shapes import Pose2D
 
 STANCE_BUDGET = Budget(attempts=10, time_s=5.0)
+WALK_BUDGET = Budget(attempts=8, time_s=10.0)
+"""Walking-path planner runs stop on a count of checks (reproducible); the time is a safety net."""
 DISPLACEMENT_BUDGET = Budget(attempts=200, time_s=10.0)
 MOTION_BUDGET = Budget(attempts=3, time_s=3.0)
-PRE_GRASP_DISTANCES = (0.08, 0.04, 0.02)
-"""Pre-grasp back-offs (m) tried in turn: a hand close to the body may not back off far."""
-STANCE_TRIES = 3
+PRE_GRASP_DISTANCES = (0.08, 0.04, 0.0)
+"""Pre-grasp back-offs (m) tried in turn: a hand close to the body may not back off far
+(0: the whole-body motion goes to the grasp posture directly)."""
+STANCE_TRIES = 5
 """Standing locations tried per object when walking there or reaching from there fails."""
 ARRIVAL = 0.02
 """How close (m) a walk's planned end must come to a stance before the last straight step."""
@@ -59,7 +63,7 @@ def _walk(ctx: PlanningContext, start: Pose2D, goal: Pose2D | GoalRegion, *, exa
     """A walking path; with ``exact``, ending exactly there (a last straight step)."""
     region = goal if isinstance(goal, GoalRegion) else GoalRegion.around(goal, ARRIVAL, 0.05)
     out = ctx.stats.call("walking-path", sample_walking_path, ctx.walking, start, region, rng=ctx.rng,
-                         ignore=tuple(ignore), cache=ctx.cache)
+                         ignore=tuple(ignore), cache=ctx.cache, budget=WALK_BUDGET)
     if not out.ok or exact is None:
         return out
     waypoints = np.vstack([out.value.as_array(), [exact.as_tuple()]])
@@ -155,7 +159,8 @@ def refine_route(ctx: PlanningContext, route: Sequence[str]) -> Outcome[Refineme
             "displacing-location", search_displacement_location, obj.type.shape, poses[name], s.pose, obj.range,
             object_free=lambda p, n=name: not ctx.collision.object_footprint_collides(n, p),
             robot_free=lambda p, n=name: not ctx.collision.footprint_collides(p, ignore=(n,)),
-            corridors=[corridor], budget=DISPLACEMENT_BUDGET, release_free=can_release)
+            corridors=[corridor], budget=DISPLACEMENT_BUDGET, release_free=can_release,
+            plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose: _plan_carry(ctx, n, src, st, a, b))
         if not displacement.ok:
             return Outcome.fail(displacement.failure, f"displacement of {name}: {displacement.detail}")
         d = displacement.value
@@ -184,6 +189,29 @@ def refine_route(ctx: PlanningContext, route: Sequence[str]) -> Outcome[Refineme
     steps.append(WalkStep(f"(walk {_fmt(here)} goal)", last.value.waypoints))
     walked += last.value.length_m
     return Outcome.success(Refinement(tuple(steps), tuple(route), walked, workload))
+
+
+CARRY_TIME_S = 0.3
+"""Planning time (s) for one carrying motion that cannot go straight."""
+
+
+def _plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, a: Pose2D,
+                b: Pose2D) -> list[Pose2D] | None:
+    """A base path from ``a`` to ``b`` along which the robot holding ``name`` (which stood
+    at ``source`` when grasped from ``stance``) and the object both stay clear."""
+    ungrip = relative(stance, source)
+
+    def valid(x: float, y: float, t: float) -> bool:
+        q = Pose2D(x, y, t)
+        return (not ctx.collision.footprint_collides(q, ignore=(name,))
+                and not ctx.collision.object_footprint_collides(name, compose(q, ungrip)))
+
+    (lo_x, lo_y), (hi_x, hi_y) = ctx.scene.bounds
+    plan = plan_se2(valid, a.as_tuple(), [b.as_tuple()], ((lo_x, lo_y), (hi_x, hi_y)),
+                    time_limit_s=CARRY_TIME_S, validity_resolution_m=0.01)
+    if plan.path is None:
+        return None
+    return [Pose2D(*row) for row in plan.path]
 
 
 def _near(a: Pose2D, b: Pose2D) -> bool:

@@ -99,6 +99,9 @@ def clearance(world: FootprintWalkingWorld, pose: Pose2D) -> float:
 
 def sample(world, start, goal, seed=0, **kw):
     kw.setdefault("cache", WalkingCache())
+    # planner runs stop on a count of checks; the wall-clock limit is only a safety net,
+    # kept loose here so that a loaded machine does not change the outcome
+    kw.setdefault("budget", Budget(attempts=8, time_s=30.0))
     return sample_walking_path(world, start, goal, rng=np.random.default_rng(seed), **kw)
 
 

@@ -1,0 +1,86 @@
+"""End-to-end solves of the shipped scenes with the task-graph strategy, checked against
+the catalogue; every solved plan has passed validation (the planner validates it) and is
+validated again here from its JSON, as `envmanip validate` reads it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from envmanip_tamp.plan.io import plan_from_json, plan_to_json
+from envmanip_tamp.plan.validate import validate_plan
+from envmanip_tamp.planner import solve
+from envmanip_tamp.world.inputs import load_inputs
+from envmanip_tamp.world.footprint import Footprint, overlaps
+from envmanip_tamp.world.shapes import Pose2D
+from tests.conftest import DOMAIN, REPO, SCENES
+
+CATALOGUE = {e["scene"]: e for e in yaml.safe_load((REPO / "tests" / "catalogue.yaml").read_text())["scenes"]}
+CASES = [
+    ("paper_lab.yaml", "distance"),
+    ("paper_lab.yaml", "workload"),
+    ("free_walk.yaml", "distance"),
+    ("doorway_chair.yaml", "distance"),
+    ("future_blocking.yaml", "distance"),
+    ("two_routes.yaml", "distance"),
+]
+
+
+def run(scene: str, cost: str, seed: int = 0):
+    inputs = load_inputs(DOMAIN, SCENES / scene)
+    return inputs, solve(inputs, strategy="task-graph", cost=cost, seed=seed, time_limit_s=120)
+
+
+@pytest.mark.parametrize("scene,cost", CASES, ids=[f"{s[:-5]}-{c}" for s, c in CASES])
+def test_task_graph_gives_the_catalogued_answer(scene, cost):
+    inputs, plan = run(scene, cost)
+    entry = CATALOGUE[scene]
+    assert plan.status == "solved", plan.reason
+    expected = entry["expected"][cost]
+    assert set(plan.displaced) == set(expected["displaced_set"])
+    if "displaced_order" in expected:
+        assert list(plan.displaced) == expected["displaced_order"]
+    if "max_displacements" in expected:
+        assert len(plan.displaced) <= expected["max_displacements"]
+    reread = plan_from_json(plan_to_json(plan))
+    assert validate_plan(reread, inputs.scene) is None
+    for name, boxes in entry.get("forbidden_final", {}).items():
+        final = reread.final_object_poses().get(name)
+        if final is None:
+            continue
+        footprint = inputs.scene.movable_named(name).footprint(Pose2D(*final))
+        for xmin, ymin, xmax, ymax in boxes:
+            box = Footprint.rectangle(Pose2D((xmin + xmax) / 2, (ymin + ymax) / 2, 0.0), xmax - xmin, ymax - ymin)
+            assert not overlaps(footprint, box), (name, final)
+
+
+def test_unsolvable_scene_is_proven_so_at_once():
+    inputs = load_inputs(DOMAIN, SCENES / "unsolvable.yaml")
+    start = time.perf_counter()
+    plan = solve(inputs, strategy="task-graph", cost="distance", seed=0, time_limit_s=60)
+    assert plan.status == "unsolvable" and plan.reason.startswith("disconnected")
+    assert plan.steps == ()
+    assert time.perf_counter() - start < 60  # a proof, not a timeout (the speed is benchmarked)
+
+
+def test_non_monotone_scene_has_no_task_graph_plan_and_says_why():
+    _, plan = run("non_monotone.yaml", "distance")
+    assert plan.status == "unsolvable"
+    assert plan.reason.startswith("no route") and "table_1" in plan.reason
+
+
+def test_same_seed_same_plan_byte_for_byte_apart_from_timings(tmp_path):
+    # OMPL is seeded once per process: a fresh process per run, as the CLI is used
+    outputs = []
+    for k in range(2):
+        out = tmp_path / f"plan{k}.json"
+        result = subprocess.run([sys.executable, "-m", "envmanip_tamp", "solve", str(DOMAIN),
+                                 str(SCENES / "doorway_chair.yaml"), "--seed", "3", "-o", str(out)],
+                                capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr
+        outputs.append([line for line in out.read_text().splitlines() if "planning_time_s" not in line])
+    assert outputs[0] == outputs[1]
