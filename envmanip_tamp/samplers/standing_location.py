@@ -37,8 +37,9 @@ LATERAL = (0.0, -0.05, 0.05, -0.10, 0.10)
 """Sideways offsets (m) of the stance from the grasp centre's line."""
 HEADINGS = tuple(math.radians(a) for a in (0, -10, 10, -20, 20, -30, 30))
 """Heading offsets (rad) from facing the grasp squarely."""
-IK_BUDGET = Budget(attempts=3, time_s=0.2)
-"""Restarts of whole-body IK per candidate."""
+IK_BUDGET = Budget(attempts=3, time_s=2.0)
+"""Restarts of whole-body IK per candidate (the time is a safety net: the count decides,
+so that results do not depend on the machine's load)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -24,17 +24,23 @@ from envmanip_tamp.samplers.base import Budget, Failure, Outcome
 from envmanip_tamp.samplers.corridor import Corridor
 from envmanip_tamp.samplers.displacement_location import compose, relative, search_displacement_location
 from envmanip_tamp.samplers.motion_phases import reach_motion, release_motion
+from envmanip_tamp.samplers.whole_body_motion import MotionSettings
 from envmanip_tamp.samplers.standing_location import search_standing_location
 from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
 from envmanip_tamp.samplers.walking_path import GoalRegion, WalkingPath, check_path, sample_walking_path
 from envmanip_tamp.strategies.context import PlanningContext, move_configuration
 from envmanip_tamp.world.shapes import Pose2D
 
-STANCE_BUDGET = Budget(attempts=10, time_s=5.0)
-WALK_BUDGET = Budget(attempts=8, time_s=10.0)
-"""Walking-path planner runs stop on a count of checks (reproducible); the time is a safety net."""
-DISPLACEMENT_BUDGET = Budget(attempts=200, time_s=10.0)
-MOTION_BUDGET = Budget(attempts=3, time_s=3.0)
+# Every search below stops on a count (candidates, attempts, validity checks), which makes a
+# run reproducible whatever the machine's load; the times are only safety nets.
+STANCE_BUDGET = Budget(attempts=10, time_s=30.0)
+WALK_BUDGET = Budget(attempts=8, time_s=30.0)
+DISPLACEMENT_BUDGET = Budget(attempts=200, time_s=60.0)
+MOTION_BUDGET = Budget(attempts=3, time_s=30.0)
+MOTION_SETTINGS = replace(MotionSettings(), max_checks=3000)
+"""Whole-body motions: RRT-Connect stops after 3000 posture checks."""
+CARRY_CHECKS = 20000
+"""Validity checks for planning one carrying motion that cannot go straight."""
 PRE_GRASP_DISTANCES = (0.08, 0.04, 0.0)
 """Pre-grasp back-offs (m) tried in turn: a hand close to the body may not back off far
 (0: the whole-body motion goes to the grasp posture directly)."""
@@ -122,7 +128,7 @@ def refine_route(ctx: PlanningContext, route: Sequence[str]) -> Outcome[Refineme
                     reach = ctx.stats.call(
                         "whole-body-reach", reach_motion, robot, s.pose, s.posture, s.targets,
                         valid=lambda q, n=name: not ctx.posture_collisions(q, n), rng=ctx.rng,
-                        budget=MOTION_BUDGET, pre_grasp_distance=back_off)
+                        budget=MOTION_BUDGET, pre_grasp_distance=back_off, settings=MOTION_SETTINGS)
                     if reach.ok:
                         break
             if reach.ok:
@@ -149,7 +155,7 @@ def refine_route(ctx: PlanningContext, route: Sequence[str]) -> Outcome[Refineme
                     out = ctx.stats.call(
                         "whole-body-release", release_motion, robot, at, held, moved,
                         valid=lambda q: not ctx.posture_collisions(q, n), rng=ctx.rng, budget=MOTION_BUDGET,
-                        pre_grasp_distance=back_off)
+                        pre_grasp_distance=back_off, settings=MOTION_SETTINGS)
                     if out.ok:
                         releases[at] = out.value
                         return True
@@ -191,8 +197,8 @@ def refine_route(ctx: PlanningContext, route: Sequence[str]) -> Outcome[Refineme
     return Outcome.success(Refinement(tuple(steps), tuple(route), walked, workload))
 
 
-CARRY_TIME_S = 0.3
-"""Planning time (s) for one carrying motion that cannot go straight."""
+CARRY_TIME_S = 10.0
+"""Safety net (s) for planning one carrying motion (it stops on `CARRY_CHECKS`)."""
 
 
 def _plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, a: Pose2D,
@@ -208,7 +214,7 @@ def _plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D,
 
     (lo_x, lo_y), (hi_x, hi_y) = ctx.scene.bounds
     plan = plan_se2(valid, a.as_tuple(), [b.as_tuple()], ((lo_x, lo_y), (hi_x, hi_y)),
-                    time_limit_s=CARRY_TIME_S, validity_resolution_m=0.01)
+                    time_limit_s=CARRY_TIME_S, max_checks=CARRY_CHECKS, validity_resolution_m=0.01)
     if plan.path is None:
         return None
     return [Pose2D(*row) for row in plan.path]
