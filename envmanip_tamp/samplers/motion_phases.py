@@ -191,6 +191,20 @@ def _remaining(budget: Budget, deadline: float) -> Budget:
     return Budget(budget.attempts, max(0.0, deadline - time.perf_counter()))
 
 
+def _back_off(robot: PinocchioRobot, stance: Pose2D, grasp: Posture | np.ndarray,
+              targets: Sequence[HandWorldTarget], distance: float, valid: Valid | None, budget: Budget,
+              max_step_rad: float, settings: MotionSettings) -> Outcome[PostureSequence]:
+    """From the grasp, the hands back off ``distance`` m along their approach in straight lines
+    (the pre-grasp motion of reaching, reversed, and the first part of releasing)."""
+    grasp_q = _grasp_configuration(grasp)
+    moves = _approach_back(robot, grasp_q, targets, distance)
+    back = cartesian_motion(robot, stance, grasp_q, targets, moves, valid=valid, budget=budget,
+                            max_step_rad=max_step_rad, settings=settings)
+    if not back.ok:
+        return Outcome.fail(back.failure, f"grasp -> pre-grasp: {back.detail}")
+    return back
+
+
 def reach_motion(robot: PinocchioRobot, stance: Pose2D, grasp: Posture | np.ndarray,
                  targets: Sequence[HandWorldTarget], *, valid: Valid | None = None,
                  rng: np.random.Generator, budget: Budget, start_q: np.ndarray | None = None,
@@ -203,12 +217,9 @@ def reach_motion(robot: PinocchioRobot, stance: Pose2D, grasp: Posture | np.ndar
     for ``targets``, or its configuration). ``valid`` must accept the hands touching the
     grasped object at the grasp. The sequence ends with the grasp posture exactly."""
     deadline = budget.deadline()
-    grasp_q = _grasp_configuration(grasp)
-    moves = _approach_back(robot, grasp_q, targets, pre_grasp_distance)
-    back = cartesian_motion(robot, stance, grasp_q, targets, moves, valid=valid, budget=budget,
-                            max_step_rad=max_step_rad, settings=settings)
+    back = _back_off(robot, stance, grasp, targets, pre_grasp_distance, valid, budget, max_step_rad, settings)
     if not back.ok:
-        return Outcome.fail(back.failure, f"grasp -> pre-grasp: {back.detail}")
+        return back
     approach = back.value.reversed()
     start = robot.nominal_configuration(stance.as_tuple()) if start_q is None else start_q
     to_pre = plan_whole_body_motion(robot, stance, start, np.array(approach.q[0]), valid=valid,
@@ -249,12 +260,9 @@ def release_motion(robot: PinocchioRobot, stance: Pose2D, grasp: Posture | np.nd
     straight lines, then the robot returns to ``end_q`` (default: the nominal posture at
     ``stance``). The sequence begins with the grasp posture exactly."""
     deadline = budget.deadline()
-    grasp_q = _grasp_configuration(grasp)
-    moves = _approach_back(robot, grasp_q, targets, pre_grasp_distance)
-    back = cartesian_motion(robot, stance, grasp_q, targets, moves, valid=valid, budget=budget,
-                            max_step_rad=max_step_rad, settings=settings)
+    back = _back_off(robot, stance, grasp, targets, pre_grasp_distance, valid, budget, max_step_rad, settings)
     if not back.ok:
-        return Outcome.fail(back.failure, f"grasp -> pre-grasp: {back.detail}")
+        return back
     end = robot.nominal_configuration(stance.as_tuple()) if end_q is None else end_q
     home = plan_whole_body_motion(robot, stance, np.array(back.value.q[-1]), end, valid=valid,
                                   rng=rng, budget=_remaining(budget, deadline),

@@ -11,7 +11,7 @@ import time
 import pytest
 import yaml
 
-from envmanip_tamp.plan.io import plan_from_json, plan_to_json
+from envmanip_tamp.plan.io import read_plan
 from envmanip_tamp.plan.validate import validate_plan
 from envmanip_tamp.planner import solve
 from envmanip_tamp.world.inputs import load_inputs
@@ -35,9 +35,20 @@ def run(scene: str, cost: str, seed: int = 0):
     return inputs, solve(inputs, strategy="task-graph", cost=cost, seed=seed, time_limit_s=120)
 
 
+def run_cli(scene: str, cost: str, tmp_path, seed: int = 0):
+    """Solve in a fresh process, as users run it: OMPL is seeded once per process, so a
+    plan depends on the seed and on nothing run before it."""
+    out = tmp_path / "plan.json"
+    result = subprocess.run([sys.executable, "-m", "envmanip_tamp", "solve", str(DOMAIN), str(SCENES / scene),
+                             "--cost", cost, "--seed", str(seed), "-o", str(out)],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode in (0, 1), result.stderr
+    return load_inputs(DOMAIN, SCENES / scene), read_plan(out)
+
+
 @pytest.mark.parametrize("scene,cost", CASES, ids=[f"{s[:-5]}-{c}" for s, c in CASES])
-def test_task_graph_gives_the_catalogued_answer(scene, cost):
-    inputs, plan = run(scene, cost)
+def test_task_graph_gives_the_catalogued_answer(scene, cost, tmp_path):
+    inputs, plan = run_cli(scene, cost, tmp_path)
     entry = CATALOGUE[scene]
     assert plan.status == "solved", plan.reason
     expected = entry["expected"][cost]
@@ -46,7 +57,7 @@ def test_task_graph_gives_the_catalogued_answer(scene, cost):
         assert list(plan.displaced) == expected["displaced_order"]
     if "max_displacements" in expected:
         assert len(plan.displaced) <= expected["max_displacements"]
-    reread = plan_from_json(plan_to_json(plan))
+    reread = plan  # as written to and read from its JSON file
     assert validate_plan(reread, inputs.scene) is None
     for name, boxes in entry.get("forbidden_final", {}).items():
         final = reread.final_object_poses().get(name)
