@@ -311,6 +311,17 @@ class WalkingValidity:
             return self._undecided(x, y, yaw)
         return self._exact(x, y, yaw)
 
+    def _segment(self, a: Sequence[float], b: Sequence[float]) -> tuple[float, ...]:
+        """The straight motion from ``a`` to ``b``: its start, its increments (heading the
+        short way), its SE(2) length ``|dxy| + radius |dyaw|`` (m), and whether the clearance
+        field covers both ends."""
+        ax, ay, at = float(a[0]), float(a[1]), float(a[2])
+        bx, by = float(b[0]), float(b[1])
+        dx, dy = bx - ax, by - ay
+        dt = (float(b[2]) - at + math.pi) % (2.0 * math.pi) - math.pi
+        total = math.hypot(dx, dy) + self.radius * abs(dt)
+        return ax, ay, at, dx, dy, dt, total, self._inside(ax, ay) and self._inside(bx, by)
+
     def motion_valid(self, a: Sequence[float], b: Sequence[float], step: float | None = None) -> bool:
         """Whether the straight motion from pose ``a`` to pose ``b`` (heading turning the short
         way; ``a`` is assumed valid) is valid, checked at most ``step`` (m, default
@@ -318,14 +329,9 @@ class WalkingValidity:
         far any footprint point moves). Stretches the clearance field certifies free are
         skipped whole (conservative advancement); the rest is checked pose by pose."""
         step = self.resolution if step is None else step
-        ax, ay, at = float(a[0]), float(a[1]), float(a[2])
-        bx, by = float(b[0]), float(b[1])
-        dx, dy = bx - ax, by - ay
-        dt = (float(b[2]) - at + math.pi) % (2.0 * math.pi) - math.pi
-        total = math.hypot(dx, dy) + self.radius * abs(dt)
+        ax, ay, at, dx, dy, dt, total, use_field = self._segment(a, b)
         if total <= 1e-12:
             return True
-        use_field = self._inside(ax, ay) and self._inside(bx, by)
         s = 0.0
         while True:
             u = s / total if s < total else 1.0
@@ -349,12 +355,7 @@ class WalkingValidity:
         ``footprint_clearance``, so that no footprint point can reach an obstacle in between.
         Where the footprint touches (clearance <= 0 but no collision) it advances by
         `CERTIFY_STEP`. Gives up (False) after `CERTIFY_MAX_STEPS` poses."""
-        ax, ay, at = float(a[0]), float(a[1]), float(a[2])
-        bx, by = float(b[0]), float(b[1])
-        dx, dy = bx - ax, by - ay
-        dt = (float(b[2]) - at + math.pi) % (2.0 * math.pi) - math.pi
-        total = math.hypot(dx, dy) + self.radius * abs(dt)
-        use_field = self._inside(ax, ay) and self._inside(bx, by)
+        ax, ay, at, dx, dy, dt, total, use_field = self._segment(a, b)
         s = 0.0
         for _ in range(CERTIFY_MAX_STEPS):
             u = s / total if s < total else 1.0
