@@ -1,7 +1,7 @@
 """The registry of search strategies, which feeds ``envmanip solve --strategy``.
 
-Only strategies that work are listed: the generic `backtrack` search over the domain's
-actions is not implemented yet, so it is absent rather than faked.
+``task-graph`` is the paper's environment manipulation task graph (`task_graph`);
+``backtrack`` the generic task-and-motion search over the domain's actions (`backtrack`).
 """
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from types import MappingProxyType
 
+from envmanip_tamp.strategies.backtrack import solve_backtrack
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.task_graph import StrategyResult, solve_task_graph
 
@@ -17,6 +18,7 @@ Strategy = Callable[..., StrategyResult]
 
 STRATEGIES: MappingProxyType[str, Strategy] = MappingProxyType({
     "task-graph": solve_task_graph,
+    "backtrack": solve_backtrack,
 })
 
 

@@ -1,0 +1,127 @@
+"""The generic `backtrack` strategy: how it reads the domain, its optimistic layer, and
+end-to-end solves of the shipped scenes checked against the catalogue (each plan is
+validated by the planner and again here from its JSON, as `envmanip validate` reads it)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from envmanip_tamp.plan.io import read_plan
+from envmanip_tamp.plan.validate import validate_plan
+from envmanip_tamp.strategies.backtrack import GOAL, START, Instance, _initial_knowledge, _optimistic, derive_roles
+from envmanip_tamp.strategies.context import PlanningContext
+from envmanip_tamp.strategies.registry import STRATEGIES
+from envmanip_tamp.symbolic import parse_domain
+from envmanip_tamp.world.inputs import load_inputs
+from tests.conftest import DOMAIN, REPO, SCENES
+
+CATALOGUE = {e["scene"]: e for e in yaml.safe_load((REPO / "tests" / "catalogue.yaml").read_text())["scenes"]}
+
+
+def test_backtrack_is_registered_beside_the_task_graph():
+    assert set(STRATEGIES) == {"task-graph", "backtrack"}
+
+
+def test_roles_say_walks_connect_where_actions_leave_the_robot_to_where_they_need_it():
+    roles = derive_roles(parse_domain(DOMAIN))
+    assert roles.connectors == {"walking-path"}
+    # (stance ?o ?p ?g ?q): grasp needs the robot at ?q
+    assert roles.places[("stance", 3)] == "target"
+    # (displacement ?o ?p1 ?p2 ?g ?q1 ?q2 ?t ?tr): displace needs ?q1, leaves the robot at ?q2
+    assert roles.places[("displacement", 4)] == "target"
+    assert roles.places[("displacement", 5)] == "source"
+    assert ("walk-path", 0) not in roles.places
+
+
+@pytest.fixture(scope="module")
+def doorway():
+    inputs = load_inputs(DOMAIN, SCENES / "doorway_chair.yaml")
+    ctx = PlanningContext.build(inputs.scene, seed=0)
+    ctx.domain = inputs.domain
+    yield ctx
+    ctx.close()
+
+
+def test_the_optimistic_layer_offers_one_displacement_chain_per_grasp_and_walks_between_its_confs(doorway):
+    k = _initial_knowledge(doorway, doorway.domain)
+    layer = _optimistic(k, level=1)
+    samplers = {inst.sampler.name for inst, _ in layer.producer.values()}
+    assert samplers == {"standing-location", "whole-body-reach", "displacing-location", "whole-body-release",
+                        "walking-path"}
+    grasps = [f for f in k.facts if f[0] == "grasp-of"]
+    stances = {inst.inputs for inst, _ in layer.producer.values() if inst.sampler.name == "standing-location"}
+    assert len(stances) == len(grasps)
+    walks = {inst.inputs for inst, _ in layer.producer.values() if inst.sampler.name == "walking-path"}
+    assert (START, GOAL) in walks
+    assert all(a != GOAL and b != START for a, b in walks)  # from sources to targets only
+    # an optimistic path is assumed to cross nothing: no path-collides fact for it
+    assert not any(f[0] == "path-collides" and f[1].startswith("#") for f in layer.facts)
+
+
+def test_a_used_instance_is_not_offered_again_until_the_next_level(doorway):
+    k = _initial_knowledge(doorway, doorway.domain)
+    walk = Instance(doorway.domain.sampler("walking-path"), (START, GOAL))
+    assert k.offered(walk.key, 1)
+    k.calls[walk.key] = 1
+    assert not k.offered(walk.key, 1)
+    assert k.offered(walk.key, 2)
+    k.failed[walk.key] = 2
+    assert not k.offered(walk.key, 2)
+
+
+def run_cli(scene: str, cost: str, tmp_path, seed: int = 0):
+    out = tmp_path / "plan.json"
+    result = subprocess.run([sys.executable, "-m", "envmanip_tamp", "solve", str(DOMAIN), str(SCENES / scene),
+                             "--strategy", "backtrack", "--cost", cost, "--seed", str(seed), "-o", str(out)],
+                            capture_output=True, text=True, timeout=900)
+    assert result.returncode in (0, 1), result.stderr
+    return load_inputs(DOMAIN, SCENES / scene), read_plan(out), result
+
+
+CASES = [
+    ("paper_lab.yaml", "distance"),
+    ("paper_lab.yaml", "workload"),
+    ("free_walk.yaml", "distance"),
+    ("doorway_chair.yaml", "distance"),
+    ("future_blocking.yaml", "distance"),
+    ("non_monotone.yaml", "distance"),
+    ("two_routes.yaml", "distance"),
+]
+
+
+@pytest.mark.parametrize("scene,cost", CASES, ids=[f"{s[:-5]}-{c}" for s, c in CASES])
+def test_backtrack_gives_the_catalogued_answer(scene, cost, tmp_path):
+    inputs, plan, _ = run_cli(scene, cost, tmp_path)
+    entry = CATALOGUE[scene]
+    assert entry["strategies"]["backtrack"] == "solved"
+    assert plan.status == "solved", plan.reason
+    expected = entry["expected"][cost]
+    assert set(plan.displaced) == set(expected["displaced_set"])
+    if "displaced_order" in expected:
+        assert list(plan.displaced) == expected["displaced_order"]
+    if "max_displacements" in expected:
+        assert len(plan.displaced) <= expected["max_displacements"]
+    assert validate_plan(plan, inputs.scene) is None
+
+
+def test_unsolvable_scene_is_proven_so_by_backtrack_too(tmp_path):
+    _, plan, result = run_cli("unsolvable.yaml", "distance", tmp_path)
+    assert result.returncode == 1
+    assert plan.status == "unsolvable" and plan.reason.startswith("disconnected")
+    assert plan.steps == ()
+
+
+def test_backtrack_same_seed_same_plan_apart_from_timings(tmp_path):
+    outputs = []
+    for k in range(2):
+        run_dir = tmp_path / str(k)
+        run_dir.mkdir()
+        _, _, result = run_cli("doorway_chair.yaml", "distance", run_dir, seed=2)
+        assert result.returncode == 0, result.stderr
+        text = (run_dir / "plan.json").read_text()
+        outputs.append([line for line in text.splitlines() if "planning_time_s" not in line])
+    assert outputs[0] == outputs[1]
