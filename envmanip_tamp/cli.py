@@ -148,11 +148,88 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_NO_PLAN
 
 
+def _bench_folder(path: str) -> Path:
+    """The sweep's output folder, checked before any work (it is created later)."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError.at(out, "not a folder", field="-o", expected="a folder for the results")
+    if not out.parent.is_dir():
+        raise InputError.at(out, "its parent folder does not exist", field="-o",
+                            expected="an existing parent folder")
+    return out
+
+
+def _bench_command(args: argparse.Namespace, strategies: Sequence[str], costs: Sequence[str]) -> str:
+    """The sweep's command line, options spelled out, as the report quotes it."""
+    words = ["envmanip", "bench", args.domain, *args.scenes, "--strategies", ",".join(strategies),
+             "--costs", ",".join(costs), "--seeds", str(args.seeds), "--time-limit", f"{args.time_limit:g}",
+             "--jobs", str(args.jobs)]
+    if args.executor != "local":
+        words += ["--executor", args.executor] + (["--scheduler", args.scheduler] if args.scheduler else [])
+    return " ".join([*words, "-o", args.output])
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from envmanip_tamp.bench.executors import DaskExecutor, LocalExecutor, dask_available
+    from envmanip_tamp.bench.report import write_report
+    from envmanip_tamp.bench.results import ResultStore
+    from envmanip_tamp.bench.runs import load_scenes, names_from_option, prepare_reachable_areas, run_matrix
+    from envmanip_tamp.bench.summary import Ordering
+    from envmanip_tamp.bench.sweep import ShortestWalks, pending_runs, run_sweep
+    from envmanip_tamp.planner import COST_VALUES
+    from envmanip_tamp.strategies.registry import STRATEGIES
+
+    strategies = names_from_option(args.strategies or ",".join(STRATEGIES), STRATEGIES, "--strategies",
+                                   "strategy")
+    costs = names_from_option(args.costs, COST_VALUES, "--costs", "cost")
+    if args.seeds < 1:
+        raise InputError.at("--seeds", f"not a number of seeds: {args.seeds}", expected="at least 1")
+    if not args.time_limit > 0:
+        raise InputError.at("--time-limit", f"not a positive number of seconds: {args.time_limit}",
+                            expected="a time limit > 0 s")
+    if args.jobs < 1:
+        raise InputError.at("--jobs", f"not a number of parallel runs: {args.jobs}", expected="at least 1")
+    if args.scheduler and args.executor != "dask":
+        raise InputError.at("--scheduler", "a scheduler is for the dask executor", expected="--executor dask")
+    if args.executor == "dask" and not dask_available():
+        raise InputError.at("--executor", "dask is not installed",
+                            expected="pip install 'envmanip-tamp[dask]', or --executor local")
+    out = _bench_folder(args.output)
+    domain = Path(args.domain)
+    scenes = load_scenes(domain, args.scenes)
+    store = ResultStore.open(out, resume=args.resume)
+    specs = run_matrix(domain, list(scenes), strategies, costs, range(args.seeds), args.time_limit)
+
+    out.mkdir(exist_ok=True)
+    loaded = {ref.name: scene for ref, scene in scenes.items()}
+    if args.scheduler is None:  # the runs are on this machine: build the reachable area once, here
+        prepare_reachable_areas(loaded.values(), progress=_progress_bar("reachable area"))
+    if args.executor == "dask":
+        executor = DaskExecutor(args.scheduler, workers=args.jobs,
+                                warm_up=(str(domain), tuple(ref.file for ref in scenes)))
+    else:
+        executor = LocalExecutor(args.jobs)
+    bar = _progress_bar("bench")
+    todo = len(pending_runs(specs, store))
+    if bar is not None and todo:
+        bar(0, todo)
+    summary = run_sweep(specs, store, executor, walks=ShortestWalks(loaded),
+                        on_row=None if bar is None else lambda done, total, row: bar(done, total))
+    skipped = f", {summary.skipped} already in {out / 'results.json'}" if summary.skipped else ""
+    print(f"bench: {summary.describe()}{skipped}, wall time {summary.wall_time_s:.1f} s")
+    ordering = Ordering.of(store.rows, loaded, strategies, costs)
+    files = write_report(out, store.rows, loaded, ordering, command=_bench_command(args, strategies, costs))
+    print(f"wrote {out / 'results.csv'}, {out / 'results.json'}, {files[0]}, {files[1]} "
+          f"and {len(files) - 2} plots")
+    return EXIT_OK
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "solve": _cmd_solve,
     "validate": _cmd_validate,
     "check": _cmd_check,
     "render": _cmd_render,
+    "bench": _cmd_bench,
 }
 
 
@@ -204,8 +281,35 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--domain", metavar="DOMAIN", default=None,
                         help="domain declaring the scene's object types (default: the shipped one)")
 
-    for p in (solve, validate, check, render):
+    from envmanip_tamp.bench.executors import EXECUTORS
+
+    bench = sub.add_parser("bench", help="sweep scenes x strategies x costs x seeds: results and a report")
+    bench.add_argument("domain", metavar="DOMAIN", help="PDDL domain file (domains/envmanip.pddl)")
+    bench.add_argument("scenes", metavar="SCENE", nargs="+", help="scene YAML files")
+    bench.add_argument("--strategies", metavar="LIST", default=None,
+                       help=f"comma-separated strategies (default: all, {','.join(STRATEGIES)})")
+    bench.add_argument("--costs", metavar="LIST", default="distance,workload",
+                       help=f"comma-separated cost criteria of {','.join(COST_VALUES)} "
+                            "(default: distance,workload)")
+    bench.add_argument("--seeds", metavar="N", type=int, default=1, help="seeds 0..N-1 per run (default: 1)")
+    bench.add_argument("--time-limit", metavar="S", type=float, default=60.0,
+                       help="planning time limit of each run in seconds (default: 60)")
+    bench.add_argument("--jobs", metavar="J", type=int, default=1,
+                       help="runs at once, each in its own process (default: 1)")
+    bench.add_argument("--executor", choices=EXECUTORS, default="local",
+                       help="local processes (default), or a Dask distributed cluster")
+    bench.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="the Dask scheduler (tcp://host:8786); without it a local cluster of J workers")
+    bench.add_argument("--resume", action="store_true", help="keep the runs already in DIR, do the others")
+    bench.add_argument("-o", "--output", metavar="DIR", required=True,
+                       help="folder for results.csv/json, report.md/html and the plots")
+
+    for p in (solve, validate, check, render, bench):
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+        # -q/-v after the command too (contract: `envmanip solve ... [-q|-v]`)
+        local = p.add_mutually_exclusive_group()
+        local.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="only errors")
+        local.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS, help="more log output")
     return parser
 
 

@@ -122,6 +122,8 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         },
         "joint_names": list(plan.joint_names),
     }
+    if m.sampler_successes:  # absent when not recorded, so older plans write back unchanged
+        out["metrics"]["sampler_successes"] = dict(m.sampler_successes)
     if plan.solved:
         out["steps"] = [_step_to_dict(s) for s in plan.steps]
     return out
@@ -341,7 +343,8 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
     if data is None:
         return None
     r = reader.child("metrics", data)
-    r.check_keys((), ["cost", "walk_distance", "workload", "planning_time_s", "sampler_calls"])
+    r.check_keys((), ["cost", "walk_distance", "workload", "planning_time_s", "sampler_calls",
+                      "sampler_successes"])
     values: dict[str, float | None] = {}
     ok = True
     for key in ("cost", "walk_distance", "workload"):
@@ -363,7 +366,8 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
                 ok = False
             else:
                 calls[str(name)] = count
-    if not ok or time is None or calls_data is None:
+    successes = _read_successes(r, calls) if "sampler_successes" in r.data else {}
+    if not ok or time is None or calls_data is None or successes is None:
         return None
     return Metrics(
         cost=values["cost"],
@@ -371,7 +375,28 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
         workload=values["workload"],
         planning_time_s=time,
         sampler_calls=calls,
+        sampler_successes=successes,
     )
+
+
+def _read_successes(r: FieldReader, calls: dict[str, int]) -> dict[str, int] | None:
+    """The optional ``metrics.sampler_successes``: per sampler, a count of at most its calls."""
+    data = r.mapping("sampler_successes")
+    if data is None:
+        return None
+    out: dict[str, int] = {}
+    ok = True
+    for name, count in data.items():
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            r.add(f"sampler_successes.{name}", f"not a count: {describe(count)}", "an integer >= 0")
+            ok = False
+        elif count > calls.get(str(name), 0):
+            r.add(f"sampler_successes.{name}", f"{count} successes but {calls.get(str(name), 0)} calls",
+                  "at most as many successes as sampler_calls")
+            ok = False
+        else:
+            out[str(name)] = count
+    return out if ok else None
 
 
 def _read_strings(reader: FieldReader, key: str, *, names: bool, unique: bool) -> tuple[str, ...] | None:

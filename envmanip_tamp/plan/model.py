@@ -210,6 +210,9 @@ class Metrics:
         workload: sum of the displaced objects' workloads, kg (None if unsolved).
         planning_time_s: wall-clock seconds spent planning.
         sampler_calls: calls per sampler name (counts >= 0), kept in name order.
+        sampler_successes: calls that returned a value, per sampler name, kept in name
+            order; each name is one of ``sampler_calls`` and counts at most its calls.
+            Empty when not recorded (plans written before it existed).
     """
 
     cost: float | None = None
@@ -217,6 +220,7 @@ class Metrics:
     workload: float | None = None
     planning_time_s: float = 0.0
     sampler_calls: Mapping[str, int] = field(default_factory=dict)
+    sampler_successes: Mapping[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("cost", "walk_distance", "workload"):
@@ -232,6 +236,16 @@ class Metrics:
                 raise ValueError(f"metrics.sampler_calls.{key}: expected a count >= 0, got {count!r}")
             calls[str(key)] = int(count)
         _set(self, "sampler_calls", MappingProxyType(calls))
+        successes = {}
+        for key in sorted(self.sampler_successes):
+            count = self.sampler_successes[key]
+            if isinstance(count, bool) or int(count) != count or count < 0:
+                raise ValueError(f"metrics.sampler_successes.{key}: expected a count >= 0, got {count!r}")
+            if int(count) > calls.get(str(key), 0):
+                raise ValueError(f"metrics.sampler_successes.{key}: {count} successes but "
+                                 f"{calls.get(str(key), 0)} calls")
+            successes[str(key)] = int(count)
+        _set(self, "sampler_successes", MappingProxyType(successes))
 
     def __hash__(self) -> int:
         return hash(
@@ -241,6 +255,7 @@ class Metrics:
                 self.workload,
                 self.planning_time_s,
                 tuple(self.sampler_calls.items()),
+                tuple(self.sampler_successes.items()),
             )
         )
 

@@ -1,0 +1,11 @@
+"""Benchmark sweeps (``envmanip bench``, contract section 6): scenes x strategies x costs x
+seeds, each run in a fresh process, the rows recorded as the runs end, and a report.
+
+- `runs`: the run matrix (`RunSpec`), a run's row (`RunRow`), solving one run in-process.
+- `worker`: the process of one run.
+- `executors`: where runs execute (local processes, or a Dask cluster), time limits, crashes.
+- `results`: ``results.json`` / ``results.csv`` and the plans, rewritten as each run ends.
+- `sweep`: runs what is not recorded yet (``--resume``) and completes each row.
+- `shortest_walk`: the shortest walk with every movable removed (for the path efficiency).
+- `summary`, `plots`, `report`: statistics, PNG plots, ``report.md`` and ``report.html``.
+"""

@@ -1,0 +1,318 @@
+"""The sweep's report: ``report.md`` and ``report.html`` with the same tables, and the plots.
+
+The markdown links the PNG files next to it; the HTML file is self-contained (the PNGs
+embedded as base64, no script, no external style), so it can be mailed or archived alone.
+Tables: per scene x strategy x cost (success rate, median and min-max of the planning
+time, cost, walking distance, path efficiency, objects displaced), the runs without a
+plan and why, and the samplers' calls and successes per strategy.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime
+import html
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from envmanip_tamp import __version__
+from envmanip_tamp.atomic import write_atomic
+from envmanip_tamp.bench.plots import (
+    plot_best_plan,
+    plot_cost_comparison,
+    plot_success_rate,
+    plot_time_per_scene,
+    plot_time_vs_objects,
+)
+from envmanip_tamp.bench.runs import RunRow
+from envmanip_tamp.bench.summary import (
+    GroupSummary,
+    Ordering,
+    Spread,
+    best_rows,
+    sampler_totals,
+    summarise,
+)
+
+REPORT_MD = "report.md"
+REPORT_HTML = "report.html"
+PLOTS = (
+    ("time_per_scene.png", "Planning time per scene and strategy"),
+    ("success_rate.png", "Success rate"),
+    ("cost_comparison.png", "Cost comparison"),
+    ("time_vs_objects.png", "Planning time against the number of movable objects"),
+)
+"""The plot files and their captions."""
+
+
+@dataclass(frozen=True, slots=True)
+class Table:
+    """A table of text cells; ``right`` marks the columns aligned right (numbers)."""
+
+    headers: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    right: frozenset[int] = frozenset()
+
+    def markdown(self) -> str:
+        def line(cells: Sequence[str]) -> str:
+            return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+        rule = ["---:" if i in self.right else "---" for i in range(len(self.headers))]
+        return "\n".join([line(self.headers), "| " + " | ".join(rule) + " |", *(line(r) for r in self.rows)])
+
+    def html(self) -> str:
+        def cells(tag: str, values: Sequence[str]) -> str:
+            return "".join(
+                f"<{tag}{' class=num' if i in self.right else ''}>{html.escape(v)}</{tag}>"
+                for i, v in enumerate(values)
+            )
+
+        body = "\n".join(f"<tr>{cells('td', r)}</tr>" for r in self.rows)
+        head = f"<thead><tr>{cells('th', self.headers)}</tr></thead>"
+        return f"<table>\n{head}\n<tbody>\n{body}\n</tbody>\n</table>"
+
+
+def _number(value: float | None, digits: int = 2) -> str:
+    return "" if value is None else f"{value:.{digits}f}"
+
+
+def _range(spread: Spread, digits: int = 2) -> str:
+    if spread.low is None or spread.high is None or spread.low == spread.high:
+        return ""
+    return f"{spread.low:.{digits}f}–{spread.high:.{digits}f}"
+
+
+def _outcomes(g: GroupSummary) -> str:
+    return ", ".join(f"{n} {status}" for status, n in g.statuses)
+
+
+def results_table(summaries: Sequence[GroupSummary]) -> Table:
+    """The main table: one line per scene x strategy x cost."""
+    headers = (
+        "scene",
+        "objects",
+        "strategy",
+        "cost",
+        "runs",
+        "solved",
+        "outcomes",
+        "time median (s)",
+        "time min–max (s)",
+        "cost median",
+        "cost min–max",
+        "walk (m)",
+        "efficiency",
+        "displaced",
+    )
+    rows = []
+    for g in summaries:
+        displaced = "" if g.displaced is None else (", ".join(g.displaced) or "nothing")
+        rows.append(
+            (
+                g.scene,
+                str(g.movables),
+                g.strategy,
+                g.cost,
+                str(g.runs),
+                f"{100 * g.success_rate:.0f} %",
+                _outcomes(g),
+                _number(g.time_s.median),
+                _range(g.time_s),
+                _number(g.cost_value.median),
+                _range(g.cost_value),
+                _number(g.walk_distance_m.median),
+                _number(g.path_efficiency.median),
+                displaced,
+            )
+        )
+    return Table(headers, tuple(rows), frozenset({1, 4, 5, 7, 8, 9, 10, 11, 12}))
+
+
+def unsolved_table(rows: Sequence[RunRow], ordering: Ordering) -> Table:
+    """The runs without a plan: status and reason."""
+    failed = sorted((r for r in rows if not r.solved), key=lambda r: (ordering.group_key(r), r.seed))
+    return Table(
+        ("scene", "strategy", "cost", "seed", "status", "time (s)", "reason"),
+        tuple(
+            (r.scene, r.strategy, r.cost, str(r.seed), r.status, _number(r.planning_time_s), r.reason or "")
+            for r in failed
+        ),
+        frozenset({3, 5}),
+    )
+
+
+def sampler_table(rows: Sequence[RunRow], ordering: Ordering) -> Table:
+    """Calls and successes per strategy and sampler, summed over the runs."""
+    lines = []
+    for t in sampler_totals(rows, ordering):
+        rate = "" if t.success_rate is None else f"{100 * t.success_rate:.0f} %"
+        lines.append((t.strategy, t.sampler, str(t.calls), str(t.successes), rate))
+    return Table(
+        ("strategy", "sampler", "calls", "successes", "success rate"), tuple(lines), frozenset({2, 3, 4})
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class Picture:
+    """A picture of the report: its file (in the report's folder) and caption."""
+
+    file: str
+    caption: str
+
+
+def write_report(
+    folder: Path | str,
+    rows: Sequence[RunRow],
+    scenes: Mapping[str, object],
+    ordering: Ordering,
+    *,
+    command: str | None = None,
+) -> list[Path]:
+    """Write the plots, ``report.md`` and ``report.html`` into ``folder``; returns the files
+    written (the two reports first).
+
+    Args:
+        rows: every row of the sweep.
+        scenes: the loaded scenes by name (for the best-plan pictures; others are skipped).
+        ordering: the order of scenes, strategies and costs.
+        command: the command line that made the sweep, quoted in the report.
+    """
+    folder = Path(folder)
+    summaries = summarise(rows, ordering)
+    figures: list[Picture] = []
+    drawn = {
+        "time_per_scene.png": lambda out: plot_time_per_scene(rows, ordering, out),
+        "success_rate.png": lambda out: plot_success_rate(summaries, ordering, out),
+        "cost_comparison.png": lambda out: plot_cost_comparison(summaries, ordering, out),
+        "time_vs_objects.png": lambda out: plot_time_vs_objects(rows, ordering, out),
+    }
+    for name, caption in PLOTS:
+        if drawn[name](folder / name):
+            figures.append(Picture(name, caption))
+    pictures: list[Picture] = []
+    for scene, row in best_rows(rows, ordering).items():
+        if scene in scenes:
+            name = f"best_{scene}.png"
+            if plot_best_plan(folder, row, scenes[scene], folder / name):
+                pictures.append(
+                    Picture(
+                        name,
+                        f"{scene}: {row.strategy}, cost {row.cost}, seed {row.seed}, "
+                        f"displaced {', '.join(row.displaced) or 'nothing'}",
+                    )
+                )
+    tables = (results_table(summaries), unsolved_table(rows, ordering), sampler_table(rows, ordering))
+    summary = _summary_line(rows, ordering)
+    write_atomic(folder / REPORT_MD, _markdown(summary, command, tables, figures, pictures))
+    write_atomic(folder / REPORT_HTML, _html(folder, summary, command, tables, figures, pictures))
+    return [folder / REPORT_MD, folder / REPORT_HTML, *(folder / f.file for f in figures + pictures)]
+
+
+def _summary_line(rows: Sequence[RunRow], ordering: Ordering) -> str:
+    seeds = len({r.seed for r in rows})
+    when = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    return (
+        f"{len(rows)} runs: {len(ordering.scenes)} scenes x {len(ordering.strategies)} strategies x "
+        f"{len(ordering.costs)} costs x {seeds} seeds; envmanip-tamp {__version__}, {os.cpu_count()} CPUs, "
+        f"{when}."
+    )
+
+
+NOTES = (
+    ("time", "the planner's wall-clock time of every run, a run without a plan included"),
+    ("cost", "the plan's cost under its criterion, over the solved runs"),
+    ("walk", "the distance walked, approaches and carrying included (median of the solved runs)"),
+    (
+        "efficiency",
+        (
+            "the shortest walk with every movable object removed divided by the walk taken "
+            "(median of the solved runs; 1 means no detour at all)"
+        ),
+    ),
+    ("displaced", "the objects displaced by most solved runs, in order"),
+)
+"""What the main table's columns mean: (column, meaning)."""
+
+
+def _markdown(
+    summary: str,
+    command: str | None,
+    tables: tuple[Table, Table, Table],
+    figures: list[Picture],
+    pictures: list[Picture],
+) -> str:
+    results, unsolved, samplers = tables
+    parts = ["# Benchmark report", "", summary]
+    if command:
+        parts += ["", f"Made by `{command}`"]
+    parts += ["", "## Results per scene, strategy and cost", "", results.markdown(), ""]
+    parts += [f"- *{term}*: {meaning}" for term, meaning in NOTES] + [""]
+    if unsolved.rows:
+        parts += ["## Runs without a plan", "", unsolved.markdown(), ""]
+    if samplers.rows:
+        parts += ["## Sampler calls and successes", "", samplers.markdown(), ""]
+    if figures:
+        parts += ["## Plots", ""]
+        parts += [f"![{f.caption}]({f.file})\n" for f in figures]
+    if pictures:
+        parts += ["## Best plan per scene", ""]
+        parts += [f"![{f.caption}]({f.file})\n\n{f.caption}\n" for f in pictures]
+    return "\n".join(parts).rstrip() + "\n"
+
+
+STYLE = """body{font-family:sans-serif;margin:2em;max-width:80em}
+table{border-collapse:collapse;margin:1em 0;font-size:0.9em}
+th,td{border:1px solid #bbb;padding:0.25em 0.5em;text-align:left}
+th{background:#eee}td.num,th.num{text-align:right}
+figure{margin:1em 0}img{max-width:100%}figcaption{font-size:0.9em;color:#444}
+code{background:#f4f4f4;padding:0 0.2em}"""
+
+
+def _embedded(folder: Path, figure: Picture) -> str:
+    data = base64.b64encode((folder / figure.file).read_bytes()).decode("ascii")
+    caption = html.escape(figure.caption)
+    return (
+        f'<figure><img alt="{caption}" src="data:image/png;base64,{data}">'
+        f"<figcaption>{caption}</figcaption></figure>"
+    )
+
+
+def _html(
+    folder: Path,
+    summary: str,
+    command: str | None,
+    tables: tuple[Table, Table, Table],
+    figures: list[Picture],
+    pictures: list[Picture],
+) -> str:
+    results, unsolved, samplers = tables
+    e = html.escape
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        "<title>Benchmark report</title>",
+        f"<style>{STYLE}</style></head><body>",
+        "<h1>Benchmark report</h1>",
+        f"<p>{e(summary)}</p>",
+    ]
+    if command:
+        parts.append(f"<p>Made by <code>{e(command)}</code></p>")
+    parts += [
+        "<h2>Results per scene, strategy and cost</h2>",
+        results.html(),
+        "<ul>",
+        *(f"<li><em>{e(term)}</em>: {e(meaning)}</li>" for term, meaning in NOTES),
+        "</ul>",
+    ]
+    if unsolved.rows:
+        parts += ["<h2>Runs without a plan</h2>", unsolved.html()]
+    if samplers.rows:
+        parts += ["<h2>Sampler calls and successes</h2>", samplers.html()]
+    if figures:
+        parts += ["<h2>Plots</h2>", *(_embedded(folder, f) for f in figures)]
+    if pictures:
+        parts += ["<h2>Best plan per scene</h2>", *(_embedded(folder, f) for f in pictures)]
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"

@@ -1,0 +1,368 @@
+"""The run matrix of a sweep, and what one run produces: a row.
+
+A sweep is every scene x strategy x cost x seed (contract section 6). Each run is a
+`RunSpec`, a plain value that can cross process and machine boundaries; `execute_run`
+carries one out in the current process (load the inputs, solve, report), which
+`envmanip_tamp.bench.executors` does in a fresh process per run. Its result is a `RunRow`,
+plus the plan file's text when the planner returned a plan.
+
+Statuses of a row: the plan's (``solved``, ``unsolvable``, ``timeout``), ``timeout`` also
+when the run was killed at its hard time limit, and ``error`` when it raised or its
+process died (``reason`` has the message).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+from envmanip_tamp.errors import InputError
+
+log = logging.getLogger(__name__)
+
+RUN_STATUSES = ("solved", "unsolvable", "timeout", "error")
+"""A row's status: the plan's status, or ``error`` (the run raised or its process died)."""
+
+RunKey = tuple[str, str, str, int]
+"""``(scene, strategy, cost, seed)``: what identifies a run within a sweep."""
+
+Counts = tuple[tuple[str, int], ...]
+"""Counts per sampler name, as sorted ``(name, count)`` pairs (picklable, hashable)."""
+
+
+@dataclass(frozen=True, slots=True)
+class SceneRef:
+    """A scene of the sweep: its file, its name (from the file) and its movable objects."""
+
+    file: str
+    name: str
+    movables: int
+
+    @classmethod
+    def of(cls, path: Path | str, scene) -> SceneRef:
+        """The reference of a loaded `envmanip_tamp.world.scene.Scene` read from ``path``."""
+        return cls(str(path), scene.name, len(scene.movable))
+
+
+@dataclass(frozen=True, slots=True)
+class RunSpec:
+    """One run of a sweep.
+
+    Attributes:
+        domain: path of the PDDL domain file.
+        scene_file: path of the scene file.
+        scene: the scene's name.
+        movables: how many movable objects the scene has.
+        strategy: a registered strategy name.
+        cost: a cost criterion name.
+        seed: the run's random seed.
+        time_limit_s: the planner's wall-clock limit (s).
+    """
+
+    domain: str
+    scene_file: str
+    scene: str
+    movables: int
+    strategy: str
+    cost: str
+    seed: int
+    time_limit_s: float
+
+    @property
+    def key(self) -> RunKey:
+        return (self.scene, self.strategy, self.cost, self.seed)
+
+    @property
+    def label(self) -> str:
+        """``scene strategy cost seed N``, for messages."""
+        return f"{self.scene} {self.strategy} {self.cost} seed {self.seed}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
+        return cls(**{f.name: data[f.name] for f in fields(cls)})
+
+
+def load_scenes(domain: Path | str, paths: Sequence[Path | str]) -> dict[SceneRef, Any]:
+    """Each scene file loaded against the domain: ``{reference: scene}`` in the given order.
+
+    Raises:
+        InputError: the problems of every file together, and a scene name given twice.
+    """
+    from envmanip_tamp.errors import Problem
+    from envmanip_tamp.world.inputs import load_inputs
+
+    scenes: dict[SceneRef, Any] = {}
+    files: dict[str, str] = {}
+    problems: list[Problem] = []
+    for path in paths:
+        try:
+            scene = load_inputs(Path(domain), Path(path)).scene
+        except InputError as exc:
+            problems.extend(exc.problems)
+            continue
+        if scene.name in files:
+            problems.append(
+                Problem(
+                    str(path), f"scene '{scene.name}' is also {files[scene.name]}", expected="each scene once"
+                )
+            )
+            continue
+        files[scene.name] = str(path)
+        scenes[SceneRef.of(path, scene)] = scene
+    if problems:
+        raise InputError(problems)
+    return scenes
+
+
+def run_matrix(
+    domain: Path | str,
+    scenes: Sequence[SceneRef],
+    strategies: Sequence[str],
+    costs: Sequence[str],
+    seeds: Sequence[int],
+    time_limit_s: float,
+) -> tuple[RunSpec, ...]:
+    """Every scene x strategy x cost x seed, in that nesting order (scenes outermost)."""
+    return tuple(
+        RunSpec(str(domain), s.file, s.name, s.movables, strategy, cost, int(seed), float(time_limit_s))
+        for s in scenes
+        for strategy in strategies
+        for cost in costs
+        for seed in seeds
+    )
+
+
+def names_from_option(text: str, known: Iterable[str], option: str, what: str) -> tuple[str, ...]:
+    """The comma-separated names of ``option`` (duplicates dropped, order kept), each one of
+    ``known``.
+
+    Raises:
+        InputError: an empty list or an unknown name, naming the known ones.
+    """
+    known = list(known)
+    expected = f"a comma-separated list of {', '.join(known)}"
+    names = [n.strip() for n in text.split(",")]
+    if not any(names):
+        raise InputError.at(option, f"no {what} given", expected=expected)
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise InputError.at(option, f"unknown {what} '{unknown[0]}'", expected=expected)
+    return tuple(dict.fromkeys(names))
+
+
+def _counts(values: Mapping[str, int] | Iterable[tuple[str, int]]) -> Counts:
+    items = values.items() if isinstance(values, Mapping) else values
+    return tuple(sorted((str(k), int(v)) for k, v in items))
+
+
+@dataclass(frozen=True, slots=True)
+class RunRow:
+    """The result of one run: a row of ``results.csv`` and ``results.json``.
+
+    Attributes:
+        scene, scene_file, movables, strategy, cost, seed, time_limit_s: as in `RunSpec`.
+        status: one of `RUN_STATUSES`.
+        reason: why there is no plan (None when solved).
+        planning_time_s: the planner's wall-clock time (s); for a killed or crashed run,
+            the time until it was seen to end.
+        run_time_s: wall-clock time of the whole run (s), process start and loading included.
+        cost_value: the plan's cost under ``cost`` (None unless solved).
+        walk_distance_m: total distance walked (m), approaches and carrying included.
+        workload: sum of the displaced objects' workloads (kg).
+        displaced: each displaced object once per displacement, in order.
+        sampler_calls, sampler_successes: per sampler name, calls made and calls that
+            returned a value.
+        shortest_walk_m: the scene's shortest walk with every movable removed (m; None if
+            there is none), see `envmanip_tamp.bench.shortest_walk`.
+        path_efficiency: ``shortest_walk_m / walk_distance_m`` of a solved run (1 is a walk
+            as short as in the emptied room), else None.
+        plan_file: the plan's file, relative to the sweep's folder (None if no plan).
+    """
+
+    scene: str
+    scene_file: str
+    movables: int
+    strategy: str
+    cost: str
+    seed: int
+    time_limit_s: float
+    status: str
+    reason: str | None = None
+    planning_time_s: float | None = None
+    run_time_s: float | None = None
+    cost_value: float | None = None
+    walk_distance_m: float | None = None
+    workload: float | None = None
+    displaced: tuple[str, ...] = ()
+    sampler_calls: Counts = ()
+    sampler_successes: Counts = ()
+    shortest_walk_m: float | None = None
+    path_efficiency: float | None = None
+    plan_file: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.status not in RUN_STATUSES:
+            raise ValueError(f"status: expected one of {', '.join(RUN_STATUSES)}, got {self.status!r}")
+        object.__setattr__(self, "displaced", tuple(str(d) for d in self.displaced))
+        object.__setattr__(self, "sampler_calls", _counts(self.sampler_calls))
+        object.__setattr__(self, "sampler_successes", _counts(self.sampler_successes))
+
+    @property
+    def key(self) -> RunKey:
+        return (self.scene, self.strategy, self.cost, self.seed)
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values: lists for ``displaced``, objects for the sampler counts."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["displaced"] = list(self.displaced)
+        out["sampler_calls"] = dict(self.sampler_calls)
+        out["sampler_successes"] = dict(self.sampler_successes)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RunRow:
+        """The row of `to_dict`; raises KeyError, TypeError or ValueError on a bad one."""
+        names = {f.name for f in fields(cls)}
+        unknown = set(data) - names
+        if unknown:
+            raise ValueError(f"unknown fields {sorted(unknown)}")
+        values = dict(data)
+        values["sampler_calls"] = _counts(values.get("sampler_calls") or {})
+        values["sampler_successes"] = _counts(values.get("sampler_successes") or {})
+        return cls(**values)
+
+
+@dataclass(frozen=True, slots=True)
+class RunOutcome:
+    """What a run hands back: its row and, when the planner returned one, the plan file's text."""
+
+    row: RunRow
+    plan_json: str | None = None
+
+    def to_json(self) -> str:
+        return json.dumps({"row": self.row.to_dict(), "plan": self.plan_json})
+
+    @classmethod
+    def from_json(cls, text: str) -> RunOutcome:
+        """The outcome of `to_json`; raises ValueError, KeyError or TypeError on a bad one."""
+        data = json.loads(text)
+        return cls(RunRow.from_dict(data["row"]), data.get("plan"))
+
+
+def spec_row(spec: RunSpec, status: str, reason: str | None, **values: Any) -> RunRow:
+    """A row for ``spec`` with the given status and other values (a failed run's row)."""
+    return RunRow(
+        scene=spec.scene,
+        scene_file=spec.scene_file,
+        movables=spec.movables,
+        strategy=spec.strategy,
+        cost=spec.cost,
+        seed=spec.seed,
+        time_limit_s=spec.time_limit_s,
+        status=status,
+        reason=reason,
+        **values,
+    )
+
+
+def plan_row(spec: RunSpec, plan, run_time_s: float) -> RunRow:
+    """The row of a plan (an `envmanip_tamp.plan.model.Plan`) returned for ``spec``."""
+    m = plan.metrics
+    return spec_row(
+        spec,
+        plan.status,
+        plan.reason,
+        planning_time_s=m.planning_time_s,
+        run_time_s=run_time_s,
+        cost_value=m.cost,
+        walk_distance_m=m.walk_distance,
+        workload=m.workload,
+        displaced=plan.displaced,
+        sampler_calls=m.sampler_calls,
+        sampler_successes=m.sampler_successes,
+    )
+
+
+def execute_run(spec: RunSpec) -> RunOutcome:
+    """Load the inputs and solve ``spec`` in this process; any exception becomes an ``error`` row.
+
+    OMPL is seeded once per process (`envmanip_tamp.backends.ompl_planning.seed_ompl`), so
+    for reproducible plans call this in a fresh process per run, as the executors do.
+    """
+    from envmanip_tamp.plan.io import plan_to_json
+    from envmanip_tamp.planner import solve
+    from envmanip_tamp.world.inputs import load_inputs
+
+    started = time.perf_counter()
+    try:
+        inputs = load_inputs(Path(spec.domain), Path(spec.scene_file))
+        plan = solve(
+            inputs, strategy=spec.strategy, cost=spec.cost, seed=spec.seed, time_limit_s=spec.time_limit_s
+        )
+    except Exception as exc:  # a crash is a row, never the end of the sweep
+        log.debug("run %s raised", spec.label, exc_info=True)
+        elapsed = time.perf_counter() - started
+        return RunOutcome(
+            spec_row(spec, "error", error_message(exc), planning_time_s=elapsed, run_time_s=elapsed)
+        )
+    return RunOutcome(plan_row(spec, plan, time.perf_counter() - started), plan_to_json(plan))
+
+
+def error_message(exc: BaseException) -> str:
+    """``Type: message`` on one line."""
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def with_shortest_walk(row: RunRow, shortest_walk_m: float | None) -> RunRow:
+    """``row`` with the scene's shortest walk and, if solved, its path efficiency."""
+    efficiency = None
+    walked = row.walk_distance_m
+    if row.solved and shortest_walk_m is not None and walked is not None and walked > 0:
+        efficiency = shortest_walk_m / walked
+    if efficiency is not None and not math.isfinite(efficiency):
+        efficiency = None
+    return replace(row, shortest_walk_m=shortest_walk_m, path_efficiency=efficiency)
+
+
+def prepare_reachable_areas(scenes: Iterable, progress=None) -> None:
+    """Load, or build and cache, the reachable area of each scenes' robot, once, before the
+    runs start (building takes about 30 s; inside a run it would eat its time limit).
+
+    Args:
+        scenes: `envmanip_tamp.world.scene.Scene` values.
+        progress: ``(done, total)`` callback while building.
+    """
+    from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+    from envmanip_tamp.samplers.reachable_area import load_or_build
+
+    seen: set[str] = set()
+    for scene in scenes:
+        key = str(scene.robot.source)
+        if key in seen:
+            continue
+        seen.add(key)
+        load_or_build(PinocchioRobot(scene.robot), progress=progress)
+
+
+def warm_up(domain: str, scene_files: Sequence[str]) -> int:
+    """`prepare_reachable_areas` for scene files (run on each worker of a cluster); returns
+    the number of scenes read."""
+    from envmanip_tamp.world.inputs import load_inputs
+
+    scenes = [load_inputs(Path(domain), Path(f)).scene for f in scene_files]
+    prepare_reachable_areas(scenes)
+    return len(scenes)

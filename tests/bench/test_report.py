@@ -1,0 +1,96 @@
+"""The report: statistics per scene x strategy x cost, the same tables in markdown and HTML,
+the plots written and embedded."""
+
+from __future__ import annotations
+
+import base64
+import re
+
+import pytest
+
+from envmanip_tamp.bench.report import write_report
+from envmanip_tamp.bench.runs import spec_row
+from envmanip_tamp.bench.summary import Ordering, best_rows, sampler_totals, summarise
+from tests.bench.conftest import fake_spec
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def rows():
+    def solved(scene, seed, time_s, cost, strategy="task-graph"):
+        return spec_row(
+            fake_spec(scene, seed, strategy=strategy),
+            "solved",
+            None,
+            planning_time_s=time_s,
+            cost_value=cost,
+            walk_distance_m=cost,
+            workload=3.0,
+            displaced=("chair",),
+            sampler_calls={"walking-path": 4},
+            sampler_successes={"walking-path": 3},
+            path_efficiency=0.5,
+            plan_file=f"plans/{scene}.{seed}.json",
+        )
+
+    return [
+        solved("room", 0, 1.0, 10.0),
+        solved("room", 1, 3.0, 12.0),
+        solved("room", 2, 2.0, 11.0),
+        spec_row(fake_spec("room", 3), "timeout", "time limit reached", planning_time_s=60.0),
+        solved("room", 0, 5.0, 9.0, strategy="backtrack"),
+        spec_row(fake_spec("wall"), "unsolvable", "disconnected: no door", planning_time_s=0.2),
+    ]
+
+
+def test_groups_have_success_rate_time_median_and_spread_and_cost_of_solved_runs():
+    ordering = Ordering.of(rows(), scenes=["room", "wall"], strategies=["task-graph", "backtrack"])
+    room, room_backtrack, wall = summarise(rows(), ordering)
+    assert (room.scene, room.strategy, room.cost, room.runs, room.solved) == (
+        "room",
+        "task-graph",
+        "distance",
+        4,
+        3,
+    )
+    assert room.success_rate == pytest.approx(0.75)
+    assert (room.time_s.median, room.time_s.low, room.time_s.high) == (2.5, 1.0, 60.0)
+    assert (room.cost_value.median, room.cost_value.low, room.cost_value.high) == (11.0, 10.0, 12.0)
+    assert dict(room.statuses) == {"solved": 3, "timeout": 1}
+    assert room.displaced == ("chair",)
+    assert room_backtrack.strategy == "backtrack" and room_backtrack.runs == 1
+    assert wall.success_rate == 0 and wall.cost_value.median is None and wall.displaced is None
+    (total_tg, total_bt) = sampler_totals(rows(), ordering)
+    assert (total_tg.strategy, total_tg.calls, total_tg.successes) == ("task-graph", 12, 9)
+    assert total_bt.calls == 4
+    assert best_rows(rows(), ordering)["room"].strategy == "backtrack"  # cost 9 beats 10
+
+
+def test_report_files_hold_the_table_rows_and_the_plots(tmp_path):
+    data = rows()
+    ordering = Ordering.of(data, scenes=["room", "wall"], strategies=["task-graph", "backtrack"])
+    files = write_report(tmp_path, data, {}, ordering, command="envmanip bench d.pddl room.yaml -o out")
+    names = [f.name for f in files]
+    assert names[:2] == ["report.md", "report.html"]
+    assert set(names[2:]) == {
+        "time_per_scene.png",
+        "success_rate.png",
+        "cost_comparison.png",
+        "time_vs_objects.png",
+    }
+    assert all((tmp_path / n).read_bytes().startswith(PNG) for n in names[2:])
+    md = (tmp_path / "report.md").read_text()
+    assert (
+        "| room | 2 | task-graph | distance | 4 | 75 % | 3 solved, 1 timeout | 2.50 | 1.00–60.00 | 11.00 |"
+        in md
+    )
+    assert "| wall | 2 | task-graph | distance | 1 | 0 % | 1 unsolvable | 0.20 |" in md
+    assert "| wall | task-graph | distance | 0 | unsolvable | 0.20 | disconnected: no door |" in md
+    assert "| task-graph | walking-path | 12 | 9 | 75 % |" in md
+    assert "Made by `envmanip bench d.pddl room.yaml -o out`" in md
+    assert "![Success rate](success_rate.png)" in md
+    page = (tmp_path / "report.html").read_text()
+    assert "<td>room</td><td class=num>2</td><td>task-graph</td><td>distance</td>" in page
+    images = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    assert len(images) == 4 and all(base64.b64decode(i).startswith(PNG) for i in images)
+    assert "<script" not in page and "http" not in page  # self-contained
