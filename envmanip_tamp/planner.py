@@ -49,6 +49,7 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
     search = strategy_named(strategy)
     scene = inputs.scene
     ctx = PlanningContext.build(scene, seed=seed, progress=progress)
+    ctx.domain = inputs.domain
     try:
         result = search(ctx, cost, deadline=deadline)
         elapsed = time.perf_counter() - started
@@ -56,12 +57,17 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
                       joint_names=tuple(ctx.robot.joint_names))
         if result.status != "solved":
             return Plan(status=result.status, reason=result.reason,
-                        metrics=Metrics(planning_time_s=elapsed, sampler_calls=ctx.stats.calls()), **common)
+                        metrics=Metrics(planning_time_s=elapsed, sampler_calls=ctx.stats.calls(),
+                                        sampler_successes={n: c.successes
+                                                           for n, c in ctx.stats.counters.items()}),
+                        **common)
         r = result.refinement
         plan = Plan(status="solved", displaced=r.displaced, steps=r.steps,
                     metrics=Metrics(cost=COST_VALUES[cost](r.walk_distance, r.workload, len(r.displaced)),
                                     walk_distance=r.walk_distance, workload=r.workload,
-                                    planning_time_s=elapsed, sampler_calls=ctx.stats.calls()),
+                                    planning_time_s=elapsed, sampler_calls=ctx.stats.calls(),
+                                    sampler_successes={n: c.successes
+                                                       for n, c in ctx.stats.counters.items()}),
                     **common)
     finally:
         ctx.close()

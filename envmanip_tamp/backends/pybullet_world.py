@@ -200,6 +200,7 @@ class PyBulletWorld:
         missing = [n for n in desc.joint_names if n not in self._joint_index]
         if missing:
             raise EnvmanipError(f"{desc.urdf_path}: PyBullet finds no joints {', '.join(missing)}")
+        self._ordered_joints = [self._joint_index[n] for n in desc.joint_names]
         for link in self._link_names:
             c.setCollisionFilterGroupMask(robot, link, _GROUP_3D, _GROUP_3D)
         self._collision_links = [i for i in self._link_names if c.getCollisionShapeData(robot, i)]
@@ -315,7 +316,10 @@ class PyBulletWorld:
             values = list(values)
             if len(values) != len(self.joint_names):
                 raise ValueError(f"{len(values)} joint values for {len(self.joint_names)} joints")
-            values = dict(zip(self.joint_names, values))
+            # one call for the whole robot (the planner sets every joint of many postures)
+            self._client.resetJointStatesMultiDof(self._robot, self._ordered_joints,
+                                                  [[float(v)] for v in values])
+            return
         for name, value in values.items():
             try:
                 index = self._joint_index[name]

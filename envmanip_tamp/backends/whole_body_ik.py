@@ -73,8 +73,8 @@ __all__ = [
     "Cone", "HandTask", "IkProblem", "IkQP", "IkResult", "IkSettings", "Kinematics", "QpSolution",
     "QpWorkspace",
     "approach_axis", "approach_axis_jacobian", "approach_rows", "build_ik_qp", "diagnose",
-    "kinematics", "polygon_halfplanes", "sole_error", "solve_ik", "solve_qp", "standing_problem",
-    "supporting_joints",
+    "kinematics", "polygon_halfplanes", "problem_structure", "sole_error", "solve_ik", "solve_qp",
+    "standing_problem", "supporting_joints",
 ]
 
 
@@ -193,6 +193,24 @@ class IkProblem:
         object.__setattr__(self, "leg_mask", np.isin(variables, legs))
         object.__setattr__(self, "_layouts", {})  # sparsity patterns, built on first use
 
+    def retargeted(self, *, hands: Sequence[HandTask] | None = None,
+                   nominal: np.ndarray | None = None) -> "IkProblem":
+        """This problem with other hand targets and/or another posture to pull towards, its
+        derived fields and sparsity layouts shared (no recomputation: for the many solves of
+        one motion). ``hands`` must task the same frames, in the same order."""
+        if hands is not None:
+            hands = tuple(hands)
+            if tuple(h.frame for h in hands) != tuple(h.frame for h in self.hands):
+                raise ValueError("retargeted() keeps the tasked frames; build a new problem instead")
+        clone = object.__new__(IkProblem)
+        for name in IkProblem.__slots__:
+            object.__setattr__(clone, name, getattr(self, name))
+        if hands is not None:
+            object.__setattr__(clone, "hands", hands)
+        if nominal is not None:
+            object.__setattr__(clone, "nominal", nominal)
+        return clone
+
     def layout(self, balance: bool) -> "QpLayout | None":
         """The CSC index arrays of the QP's P and A under :attr:`structure` (``None``
         without one), with or without the balance rows."""
@@ -227,18 +245,26 @@ def standing_problem(robot: PinocchioRobot, base_pose: Sequence[float],
     arms = set(supporting_joints(robot, [task.frame for task in hands]))
     legs = set(supporting_joints(robot, list(soles)))
     variables = np.array(sorted((set(range(6)) | arms | legs) - {index[name] for name in frozen}))
-    # What can be non-zero: a hand task couples the joints below that hand; a sole row sees
-    # the free flyer and the joints below that sole.
+    return IkProblem(tuple(hands), MappingProxyType(soles), robot.support_polygon(nominal),
+                     nominal, variables, np.array(sorted(legs - arms), dtype=int),
+                     problem_structure(robot, variables, [task.frame for task in hands], list(soles)))
+
+
+def problem_structure(robot: PinocchioRobot, variables: np.ndarray, hand_frames: Sequence[str],
+                      sole_frames: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The `IkProblem.structure` of a problem over the velocity entries ``variables`` (sorted)
+    with hand tasks on ``hand_frames`` and soles ``sole_frames``: what can be non-zero. A hand
+    task couples the joints below that hand; a sole row sees the free flyer and the joints
+    below that sole."""
+    variables = np.asarray(variables, dtype=int)
     cost = np.eye(len(variables), dtype=bool)
-    for task in hands:
-        below = np.isin(variables, supporting_joints(robot, [task.frame])) | (variables < 6)
+    for frame in hand_frames:
+        below = np.isin(variables, supporting_joints(robot, [frame])) | (variables < 6)
         cost |= np.outer(below, below)
     sole_rows = np.vstack([
         np.tile(np.isin(variables, supporting_joints(robot, [frame])) | (variables < 6), (6, 1))
-        for frame in soles])
-    return IkProblem(tuple(hands), MappingProxyType(soles), robot.support_polygon(nominal),
-                     nominal, variables, np.array(sorted(legs - arms), dtype=int),
-                     (np.triu(cost), sole_rows))
+        for frame in sole_frames]) if sole_frames else np.zeros((0, len(variables)), dtype=bool)
+    return np.triu(cost), sole_rows
 
 
 def supporting_joints(robot: PinocchioRobot, frames: Sequence[str]) -> np.ndarray:
@@ -387,9 +413,12 @@ class IkResult:
 
 
 def solve_ik(robot: PinocchioRobot, problem: IkProblem, seed: np.ndarray,
-             settings: IkSettings = IkSettings()) -> IkResult:
+             settings: IkSettings = IkSettings(), workspace: QpWorkspace | None = None) -> IkResult:
     """Iterate QP steps from configuration ``seed`` (nq,) until the tasks are met, the
     iteration budget runs out or the error stops decreasing.
+
+    ``workspace`` keeps clarabel's solver between calls on problems of one sparsity pattern
+    (many solves of one motion); by default each call has its own.
 
     A trust-region loop: a step is kept only if it lowers the merit (hand errors plus
     penalties on sole drift and lost balance margin); otherwise the step bounds shrink
@@ -402,7 +431,7 @@ def solve_ik(robot: PinocchioRobot, problem: IkProblem, seed: np.ndarray,
     best, stalled, iterations, status, radius = report.merit, 0, 0, "max_iterations", 1.0
     balance_active = False
     last: tuple[IkQP, QpSolution] | None = None   # the last accepted step
-    workspace = QpWorkspace()
+    workspace = QpWorkspace() if workspace is None else workspace
     while True:
         if report.satisfied:
             status = "converged"

@@ -6,11 +6,14 @@ exception: strategies count failures and try something else.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Generic, TypeVar
+
+from envmanip_tamp.errors import EnvmanipError
 
 T = TypeVar("T")
 
@@ -34,19 +37,63 @@ class Budget:
 
     Attributes:
         attempts: maximum number of candidates or solver restarts.
-        time_s: wall-clock seconds.
+        time_s: wall-clock seconds (a safety net: searches stop on ``attempts``).
+        stop_at: a hard deadline, a ``time.perf_counter()`` value (s), or None: the run's
+            time limit. The call ends there whatever ``time_s`` leaves; set it with `until`.
+
+    A strategy with a time limit passes ``BUDGET.until(deadline)`` to every sampler call,
+    and a sampler reads its stopping time from `deadline` (or `expired`), never from
+    ``time_s`` alone, so that no call outlives the run's limit.
     """
 
     attempts: int = 50
     time_s: float = 1.0
+    stop_at: float | None = None
 
     def scaled(self, factor: float) -> "Budget":
-        """A budget ``factor`` times larger (backtracking grows budgets this way)."""
-        return Budget(max(1, int(round(self.attempts * factor))), self.time_s * factor)
+        """A budget ``factor`` times larger (backtracking grows budgets this way); the hard
+        deadline stays."""
+        return Budget(max(1, int(round(self.attempts * factor))), self.time_s * factor, self.stop_at)
+
+    def until(self, deadline: float | None) -> "Budget":
+        """This budget, ending at the ``time.perf_counter()`` value ``deadline`` (s) at the
+        latest (the earlier of it and any deadline already set); None changes nothing."""
+        if deadline is None:
+            return self
+        stop = deadline if self.stop_at is None else min(self.stop_at, deadline)
+        return Budget(self.attempts, self.time_s, stop)
+
+    def with_attempts(self, attempts: int) -> "Budget":
+        """The same time and deadline with another number of attempts."""
+        return Budget(attempts, self.time_s, self.stop_at)
 
     def deadline(self) -> float:
-        """The ``time.perf_counter()`` value at which this budget runs out."""
-        return time.perf_counter() + self.time_s
+        """The ``time.perf_counter()`` value at which a call starting now must stop:
+        ``time_s`` from now, or `stop_at` if that comes first."""
+        own = time.perf_counter() + self.time_s
+        return own if self.stop_at is None else min(own, self.stop_at)
+
+    def expired(self) -> bool:
+        """True once the hard deadline `stop_at` has passed."""
+        return self.stop_at is not None and time.perf_counter() >= self.stop_at
+
+
+def seconds_left(deadline: float | None) -> float:
+    """Seconds (>= 0) until the ``time.perf_counter()`` value ``deadline``; +inf for None."""
+    return math.inf if deadline is None else max(0.0, deadline - time.perf_counter())
+
+
+class TimeLimitReached(EnvmanipError):
+    """The run's deadline passed inside a computation that has no partial result (building a
+    configuration grid). Strategies turn it into a ``timeout`` status; samplers into a
+    ``budget exhausted`` outcome: it never reaches a user as an error."""
+
+
+def stop_if_past(deadline: float | None, what: str) -> None:
+    """Raise `TimeLimitReached` (naming ``what`` was cut short) if ``deadline`` (a
+    ``time.perf_counter()`` value, or None for none) has passed."""
+    if deadline is not None and time.perf_counter() >= deadline:
+        raise TimeLimitReached(f"time limit reached while {what}")
 
 
 @dataclass(frozen=True, slots=True)

@@ -27,7 +27,7 @@ import numpy as np
 from envmanip_tamp.samplers.base import Outcome
 from envmanip_tamp.samplers.walking_path import CHECK_STEP, WalkingPath, densify
 from envmanip_tamp.world.footprint import Footprint
-from envmanip_tamp.world.shapes import Pose2D
+from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D, Shape
 
 OVERLAP_TOLERANCE = 1e-3
 """Footprints may touch the corridor or overlap it by up to this much (m), as in scene
@@ -136,6 +136,84 @@ class Corridor:
     def overlaps(self, footprint: Footprint, tol: float = OVERLAP_TOLERANCE) -> bool:
         """Whether ``footprint`` overlaps the corridor by more than ``tol`` (m)."""
         return bool(np.any(self.separations(footprint) < -tol))
+
+
+NEAREST_FIRST = 4
+"""Corridor rectangles nearest to a footprint tested before all those within reach."""
+
+
+def shape_overlaps(corridor: Corridor, shape: Shape, poses: np.ndarray, tol: float = OVERLAP_TOLERANCE,
+                   tree=None) -> np.ndarray:
+    """For (M, 3) object poses ``(x, y, yaw)``, whether ``shape``'s footprint there overlaps
+    ``corridor`` by more than ``tol`` (m): `Corridor.overlaps` of each footprint, in one
+    vectorised pass (only the corridor rectangles whose centres are near enough to touch are
+    tested). ``tree``: a `scipy.spatial.cKDTree` of ``corridor.centres``, if the caller keeps one."""
+    from scipy.spatial import cKDTree
+
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(poses), dtype=bool)
+    if not len(poses) or not len(corridor):
+        return out
+    tree = cKDTree(corridor.centres) if tree is None else tree
+    reach = math.hypot(corridor.length, corridor.width) / 2.0 + shape.footprint_radius() + 1e-3
+    # Most footprints that touch the corridor touch one of its nearest rectangles: test
+    # those first, then every rectangle within reach for the footprints still clear.
+    k = min(NEAREST_FIRST, len(corridor))
+    _, nearest = tree.query(poses[:, :2], k=k)
+    nearest = np.asarray(nearest).reshape(len(poses), k)
+    ci = np.repeat(np.arange(len(poses)), k)
+    out[np.unique(ci[_pair_overlaps(corridor, shape, poses, ci, nearest.ravel(), tol)])] = True
+    rest = np.flatnonzero(~out)
+    if not rest.size:
+        return out
+    pairs = cKDTree(poses[rest, :2]).sparse_distance_matrix(tree, reach, output_type="ndarray")
+    if not len(pairs):
+        return out
+    ci, ri = rest[pairs["i"].astype(np.int64)], pairs["j"].astype(np.int64)
+    out[np.unique(ci[_pair_overlaps(corridor, shape, poses, ci, ri, tol)])] = True
+    return out
+
+
+def _pair_overlaps(corridor: Corridor, shape: Shape, poses: np.ndarray, ci: np.ndarray, ri: np.ndarray,
+                   tol: float) -> np.ndarray:
+    """For pairs (footprint ``ci`` at ``poses[ci]``, corridor rectangle ``ri``), whether they
+    overlap by more than ``tol`` (the separating axes of `_separations`)."""
+    centres, axes, corners = corridor.centres[ri], corridor.axes[ri], corridor.corners[ri]
+    half = np.array([corridor.length / 2.0, corridor.width / 2.0])
+
+    def rect_interval(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        centre = np.einsum("nd,nkd->nk", centres, axis)
+        reach_ = (half[0] * np.abs(np.einsum("nd,nkd->nk", axes[:, 0], axis))
+                  + half[1] * np.abs(np.einsum("nd,nkd->nk", axes[:, 1], axis)))
+        return centre - reach_, centre + reach_
+
+    if isinstance(shape, Cylinder):
+        centre = poses[ci, :2]
+        diffs = corners - centre[:, None, :]
+        closest = diffs[np.arange(len(ci)), np.argmin(np.einsum("nid,nid->ni", diffs, diffs), axis=1)]
+        norm = np.linalg.norm(closest, axis=1, keepdims=True)
+        extra = np.where(norm > 1e-12, closest / np.maximum(norm, 1e-300), axes[:, 0])
+        axis = np.concatenate([axes, extra[:, None, :]], axis=1)
+        amin, amax = rect_interval(axis)
+        c = np.einsum("nd,nkd->nk", centre, axis)
+        gap = np.maximum(c - shape.radius - amax, amin - (c + shape.radius))
+        if np.any(norm <= 1e-12):
+            gap[norm[:, 0] <= 1e-12, 2] = -np.inf
+    else:
+        local = Box(shape.size).footprint_corners()                      # (4, 2), CCW
+        yaw = poses[:, 2]
+        cos, sin = np.cos(yaw), np.sin(yaw)
+        rotation = np.stack([np.stack([cos, -sin], axis=1), np.stack([sin, cos], axis=1)], axis=1)
+        vertices = np.einsum("kd,med->mke", local, rotation) + poses[:, None, :2]   # (M, 4, 2)
+        v = vertices[ci]
+        edges = np.roll(v, -1, axis=1) - v
+        normals = np.stack([edges[..., 1], -edges[..., 0]], axis=2)
+        normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+        axis = np.concatenate([axes, normals], axis=1)                    # (n, 6, 2)
+        amin, amax = rect_interval(axis)
+        proj = np.einsum("nmd,nkd->nkm", v, axis)
+        gap = np.maximum(proj.min(axis=2) - amax, amin - proj.max(axis=2))
+    return gap.max(axis=1) < -tol
 
 
 def _separations(corridor: Corridor, idx: np.ndarray, fp: Footprint) -> np.ndarray:

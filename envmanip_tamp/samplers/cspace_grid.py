@@ -19,7 +19,8 @@ The grid is built in one of two ways:
 The floor beyond ``lower``-``upper`` is an obstacle in both modes. Building a grid costs one
 FFT convolution per heading bin; a rectangle turned by pi covers the same floor, so with an even
 number of bins only half of them are computed (a 10 m x 8 m floor at 2 cm and 64 bins: about
-0.2 s optimistic, 0.3 s conservative, plus about 0.3 s to label its components once).
+0.1 s optimistic, 0.2 s conservative once the footprint kernels are memoised, plus about 0.06 s
+to label its components once, `envmanip_tamp.samplers.grid_labels`).
 
 `ClearanceField` is the cheap companion used by the walking-path sampler: the exact distance
 to the obstacles sampled on a raster, which bounds every floor point's distance from below
@@ -29,14 +30,16 @@ collision query (`FootprintFilter`).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
-from scipy.signal import fftconvolve
+from scipy import fft as sp_fft
 
+from envmanip_tamp.samplers.base import stop_if_past
+from envmanip_tamp.samplers.grid_labels import label_wrapped
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
@@ -152,11 +155,23 @@ def _within(fp: Footprint, pts: np.ndarray, inflate: float) -> np.ndarray:
     return near
 
 
+@functools.lru_cache(maxsize=512)
 def _footprint_kernel(
     length: float, width: float, spec: GridSpec, h: int, inflate: float, union_over_bin: bool
 ) -> np.ndarray:
     """The footprint at heading bin ``h`` (turned through the whole bin, or at its
-    centre heading only), inflated by ``inflate`` (m), rasterised around the origin."""
+    centre heading only), inflated by ``inflate`` (m), rasterised around the origin.
+
+    A pure function of its arguments, memoised (read-only arrays): every grid of a run, and
+    of the runs of one process, uses the same few dozen kernels."""
+    kernel = _rasterised_footprint(length, width, spec, h, inflate, union_over_bin)
+    kernel.setflags(write=False)
+    return kernel
+
+
+def _rasterised_footprint(
+    length: float, width: float, spec: GridSpec, h: int, inflate: float, union_over_bin: bool
+) -> np.ndarray:
     reach = math.hypot(length, width) / 2.0 + max(inflate, 0.0) + spec.resolution
     n = int(math.ceil(reach / spec.resolution))
     coords = (np.arange(-n, n + 1)) * spec.resolution
@@ -186,9 +201,15 @@ class ConfigurationGrid:
     def is_free(self, pose: Pose2D) -> bool:
         return bool(self.free[self.spec.index_of(pose)])
 
-    def _raw_labels(self) -> tuple[np.ndarray, np.ndarray]:
+    def label(self, deadline: float | None = None) -> None:
+        """Label the connected components now (they are computed once, on first use);
+        ``deadline`` (a ``time.perf_counter()`` value) is checked between chunks of heading
+        bins (`TimeLimitReached`)."""
         if "labels" not in self._memo:
-            self._memo["labels"] = _label_wrapped(self.free)
+            self._memo["labels"] = label_wrapped(self.free, deadline)
+
+    def _raw_labels(self) -> tuple[np.ndarray, np.ndarray]:
+        self.label()
         return self._memo["labels"]
 
     def components(self) -> np.ndarray:
@@ -234,9 +255,14 @@ def build_grid(
     *,
     mode: str = "conservative",
     clearance: float = 0.0,
+    deadline: float | None = None,
 ) -> ConfigurationGrid:
     """The configuration grid of a rectangular ``footprint`` (length, width in m)
     among ``obstacles``, inside ``spec``'s rectangle.
+
+    ``deadline`` (a ``time.perf_counter()`` value, s): checked before each heading bin is
+    computed; past it, `envmanip_tamp.samplers.base.TimeLimitReached` is raised (a grid has
+    no partial result).
 
     In ``conservative`` mode the footprint is turned through each whole heading bin
     and inflated so that straight moves between neighbouring cell centres are
@@ -270,42 +296,38 @@ def build_grid(
     padded = np.pad(raster, pad, constant_values=True).astype(np.float32)
     # a rectangle turned by pi is itself: bins h and h + headings/2 are equal
     half = spec.headings // 2 if spec.headings % 2 == 0 else spec.headings
+    convolve = _Convolution(padded)
     for h in range(half):
+        stop_if_past(deadline, f"building the {mode} configuration grid")
         kernel = _footprint_kernel(length, width, spec, h, foot_inflate, mode == "conservative")
-        hits = fftconvolve(padded, kernel[::-1, ::-1].astype(np.float32), mode="same")
+        hits = convolve(kernel[::-1, ::-1])
         free[h] = hits[pad:pad + nx, pad:pad + ny] < 0.5
     if half < spec.headings:
         free[half:] = free[:half]
     return ConfigurationGrid(spec, free, mode, guaranteed)
 
 
-def _label_wrapped(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Labels of the free cells (8-connected within a heading bin, bins adjacent, wrapping
-    around) as raw labels and the map ``roots`` from a raw label to its component's label."""
-    structure = np.zeros((3, 3, 3), dtype=bool)
-    structure[1] = True  # 8-connected within a heading bin
-    structure[0, 1, 1] = structure[2, 1, 1] = True  # same cell, adjacent bins
-    labels, n = ndimage.label(free, structure=structure)
-    roots = np.arange(n + 1)
-    if n == 0 or free.shape[0] < 2:
-        return labels, roots
-    # join labels across the wrap from the last heading bin to the first
-    first, last = labels[0], labels[-1]
-    both = (first > 0) & (last > 0)
-    parent = np.arange(n + 1)
+class _Convolution:
+    """``scipy.signal.fftconvolve(image, kernel, mode="same")`` for many kernels of one
+    shape: the image's transform is computed once (for the first kernel's shape)."""
 
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
+    def __init__(self, image: np.ndarray) -> None:
+        self.image = image
+        self._shape: tuple[int, int] | None = None
+        self._fft_shape: tuple[int, int] | None = None
+        self._transform: np.ndarray | None = None
 
-    for a, b in set(zip(first[both].tolist(), last[both].tolist())):
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(i) for i in range(n + 1)])
-    return labels, roots
+    def __call__(self, kernel: np.ndarray) -> np.ndarray:
+        if kernel.shape != self._shape:
+            full = tuple(a + b - 1 for a, b in zip(self.image.shape, kernel.shape))
+            self._fft_shape = tuple(sp_fft.next_fast_len(n, True) for n in full)
+            self._transform = sp_fft.rfft2(self.image, self._fft_shape)
+            self._shape = kernel.shape
+        product = self._transform * sp_fft.rfft2(kernel.astype(np.float32), self._fft_shape)
+        out = sp_fft.irfft2(product, self._fft_shape)
+        # "same": centred on the image, as fftconvolve crops it
+        r0, c0 = (kernel.shape[0] - 1) // 2, (kernel.shape[1] - 1) // 2
+        return out[r0:r0 + self.image.shape[0], c0:c0 + self.image.shape[1]]
 
 
 CLEARANCE_CAP = 0.6

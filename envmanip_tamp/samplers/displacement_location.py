@@ -8,19 +8,27 @@ object, or if the robot cannot carry or push it there: the robot keeps its grip,
 and object move rigidly together from the stance to the release stance, and both
 footprints must stay clear all along. Among the remaining candidates the one closest to
 the object's current pose is chosen (paper VII-B).
+
+Cost. Candidates are made a ring (radius) at a time, as the search reaches them, and each
+ring's corridor test is one vectorised pass (`envmanip_tamp.samplers.corridor.shape_overlaps`
+after a distance prefilter). The tests then run cheapest first: the object's and the robot's
+footprints, the straight carrying motion, and only for a candidate that passes them all, the
+caller's release check; where the straight carry is blocked, the release check comes before
+planning a carry (a planner run costs more than a release motion).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
+from envmanip_tamp.samplers.walking_path import densify
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.shapes import Pose2D, Shape, wrap_angle
 
@@ -34,6 +42,13 @@ CHECK_STEP = 0.02
 """Spacing (m) at which the carrying motion is checked."""
 CHECK_TURN = math.radians(2.0)
 """Heading spacing (rad) at which the carrying motion is checked."""
+ROBOT_TURN_RADIUS = 0.36
+"""Radius (m) of the robot points whose motion the carrying checks bound when it turns (the
+plan validator's)."""
+CARRY_DETOUR = 3.0
+"""A planned carrying motion may be at most this many times as long as the straight one..."""
+CARRY_SLACK = 0.5
+"""... plus this much (m): a pose that takes a long walk round to reach is no closer."""
 
 
 class Corridor(Protocol):
@@ -77,20 +92,23 @@ def compose(frame: Pose2D, local: Pose2D) -> Pose2D:
                   wrap_angle(frame.yaw + local.yaw))
 
 
-def candidate_poses(from_pose: Pose2D, range_m: float) -> list[Pose2D]:
-    """Candidate object poses within ``range_m`` of ``from_pose``, closest first."""
-    out: list[tuple[float, int, Pose2D]] = []
-    radii = np.arange(RING_STEP, range_m + 1e-9, RING_STEP)
-    for radius in radii:
+def candidate_rings(from_pose: Pose2D, range_m: float) -> Iterator[list[Pose2D]]:
+    """Candidate object poses within ``range_m`` of ``from_pose``, one ring (radius) at a
+    time, closest ring first; in a ring, by turn (`YAW_OFFSETS` order), then by angle.
+    Rings are made as the search reaches them (most searches end in the first few)."""
+    for radius in np.arange(RING_STEP, range_m + 1e-9, RING_STEP):
         count = max(8, int(math.ceil(2 * math.pi * radius / ARC_STEP)))
+        positions = []
         for k in range(count):
             angle = 2 * math.pi * k / count
-            x = from_pose.x + radius * math.cos(angle)
-            y = from_pose.y + radius * math.sin(angle)
-            for j, turn in enumerate(YAW_OFFSETS):
-                out.append((round(float(radius), 9), j, Pose2D(x, y, wrap_angle(from_pose.yaw + turn))))
-    out.sort(key=lambda item: (item[0], item[1]))
-    return [pose for _, _, pose in out]
+            positions.append((from_pose.x + radius * math.cos(angle), from_pose.y + radius * math.sin(angle)))
+        yield [Pose2D(x, y, wrap_angle(from_pose.yaw + turn)) for turn in YAW_OFFSETS for x, y in positions]
+
+
+def candidate_poses(from_pose: Pose2D, range_m: float) -> list[Pose2D]:
+    """Candidate object poses within ``range_m`` of ``from_pose``, closest first (the rings
+    of `candidate_rings`, concatenated)."""
+    return [pose for ring in candidate_rings(from_pose, range_m) for pose in ring]
 
 
 def interpolate(a: Pose2D, b: Pose2D) -> list[Pose2D]:
@@ -126,95 +144,162 @@ def search_displacement_location(
         robot_free: the robot's walking footprint at a pose is clear (the held object
             does not count).
         corridors: regions the object must stay off: the walk to the goal and later walks.
+            `envmanip_tamp.samplers.corridor.Corridor` values are tested a ring of
+            candidates at a time (vectorised); any other object with ``overlaps(footprint)``
+            one candidate at a time.
         release_free: whether the robot, holding the object, may stand at a release stance
-            (its whole-body posture there is collision-free); checked last, being the
-            dearest test.
+            (its whole-body posture there is collision-free, the release motion exists);
+            asked only of candidates that pass every other test but a planned carry,
+            and before planning one (the planner is the dearer of the two).
         plan_carry: where the straight carrying motion is blocked, a planner of the robot's
             base path (the object rigidly held) from the stance to a release stance, or None;
-            tried for the first ``planned_carries`` such candidates.
-        budget: ``time_s`` bounds the search; ``attempts`` bounds the candidates whose
-            carrying motion is checked.
+            tried for the first ``planned_carries`` such candidates. A planned path longer
+            than `CARRY_DETOUR` times the straight one plus `CARRY_SLACK` is not taken.
+        budget: ``time_s`` (and the hard deadline ``stop_at``) bound the search;
+            ``attempts`` bounds the candidates whose carrying motion is checked.
+
+    Candidates are visited in the order of `candidate_poses`; the first that passes every
+    test is returned, so the result does not depend on the machine's speed (only a deadline
+    can cut the search short, with ``BUDGET``).
     """
+    if budget.expired():
+        return Outcome.fail(Failure.BUDGET, "time limit reached before the displacement search")
     deadline = budget.deadline()
-    candidates = candidate_poses(from_pose, range_m)
-    clear = _corridor_prefilter(candidates, shape, corridors)
+    screen = _CorridorScreen(shape, corridors)
+    checks = _CarryChecks(robot_free, object_free, shape.footprint_radius())
     grip = relative(from_pose, stance)  # the robot in the object's frame, fixed while holding
     ungrip = relative(stance, from_pose)  # the object in the robot's frame
     rejected = {"corridor": 0, "collision": 0, "robot": 0, "carry": 0, "posture": 0}
     carried = 0
-    for pose, verdict in zip(candidates, clear):
-        if time.perf_counter() > deadline:
-            return Outcome.fail(Failure.BUDGET, _summary(rejected))
-        footprint = Footprint.of_shape(shape, pose)
-        if verdict == _ON or (verdict == _UNKNOWN and any(c.overlaps(footprint) for c in corridors)):
-            rejected["corridor"] += 1
-            continue
-        if not object_free(pose):
-            rejected["collision"] += 1
-            continue
-        release = compose(pose, grip)
-        if not robot_free(release):
-            rejected["robot"] += 1
-            continue
-        if carried >= budget.attempts:
-            return Outcome.fail(Failure.BUDGET, _summary(rejected))
-        carried += 1
-        robot_path = interpolate(stance, release)
-        object_path = [compose(q, ungrip) for q in robot_path]
-        if not all(robot_free(q) and object_free(p) for q, p in zip(robot_path[1:], object_path[1:])):
-            planned = None
-            if plan_carry is not None and planned_carries > 0:
+    for ring in candidate_rings(from_pose, range_m):
+        on_corridor = screen.verdicts(ring)
+        for pose, blocked in zip(ring, on_corridor):
+            if time.perf_counter() > deadline:
+                return Outcome.fail(Failure.BUDGET, _summary(rejected))
+            if blocked is None:
+                blocked = screen.exact(pose)
+            if blocked:
+                rejected["corridor"] += 1
+                continue
+            if not object_free(pose):
+                rejected["collision"] += 1
+                continue
+            release = compose(pose, grip)
+            if not robot_free(release):
+                rejected["robot"] += 1
+                continue
+            if carried >= budget.attempts:
+                return Outcome.fail(Failure.BUDGET, _summary(rejected))
+            carried += 1
+            if abs(wrap_angle(pose.yaw - from_pose.yaw)) < 1e-9:
+                # a pure translation: the straight segments are the motion itself
+                robot_path, object_path = [stance, release], [from_pose, pose]
+            else:  # turning: the rigid motion sampled densely, straight moves in between
+                robot_path = interpolate(stance, release)
+                object_path = [compose(q, ungrip) for q in robot_path]
+            released = False
+            if not checks.clear(robot_path, object_path):
+                if plan_carry is None or planned_carries <= 0:
+                    rejected["carry"] += 1
+                    continue
+                if release_free is not None and not release_free(release):
+                    rejected["posture"] += 1
+                    continue
+                released = True
                 planned_carries -= 1
                 planned = plan_carry(stance, release)
-            if planned is None:
-                rejected["carry"] += 1
+                if planned is not None and _length(planned) > CARRY_DETOUR * stance.distance_to(release) + CARRY_SLACK:
+                    planned = None  # a detour: a farther pose carried straight is the better choice
+                if planned is not None:
+                    robot_path = [q for a, b in zip(planned[:-1], planned[1:]) for q in interpolate(a, b)[:-1]]
+                    robot_path.append(planned[-1])
+                    object_path = [compose(q, ungrip) for q in robot_path]
+                if planned is None or not checks.clear(robot_path, object_path):
+                    rejected["carry"] += 1
+                    continue
+            if not released and release_free is not None and not release_free(release):
+                rejected["posture"] += 1
                 continue
-            robot_path = [q for a, b in zip(planned[:-1], planned[1:]) for q in interpolate(a, b)[:-1]]
-            robot_path.append(planned[-1])
-            object_path = [compose(q, ungrip) for q in robot_path]
-            # the plan is followed waypoint to waypoint in straight moves: check those
-            if not all(robot_free(q) for a, b in zip(robot_path, robot_path[1:]) for q in interpolate(a, b)) or \
-                    not all(object_free(p) for a, b in zip(object_path, object_path[1:]) for p in interpolate(a, b)):
-                rejected["carry"] += 1
-                continue
-        if release_free is not None and not release_free(release):
-            rejected["posture"] += 1
-            continue
-        if len(robot_path) == len(interpolate(stance, release)) and abs(wrap_angle(pose.yaw - from_pose.yaw)) < 1e-9:
-            # a pure translation: the straight segments are the motion itself
-            robot_path, object_path = [stance, release], [from_pose, pose]
-        return Outcome.success(Displacement(
-            pose, release, tuple(robot_path), tuple(object_path), from_pose.distance_to(pose)))
+            return Outcome.success(Displacement(
+                pose, release, tuple(robot_path), tuple(object_path), from_pose.distance_to(pose)))
     return Outcome.fail(Failure.NO_CANDIDATE, _summary(rejected))
 
 
-_ON, _OFF, _UNKNOWN = 0, 1, 2
+def _length(path: Sequence[Pose2D]) -> float:
+    return sum(a.distance_to(b) for a, b in zip(path[:-1], path[1:]))
 
 
-def _corridor_prefilter(candidates: Sequence[Pose2D], shape: Shape, corridors: Sequence[Corridor]) -> np.ndarray:
-    """For each candidate, whether its footprint is surely on a corridor, surely off every
-    corridor, or needs the exact test: from the distance of its centre to the nearest
-    corridor sample (a centre within the footprint's inscribed radius of a sample's centre
-    lies inside that sample; beyond both circumradii the two cannot meet)."""
-    verdict = np.full(len(candidates), _UNKNOWN, dtype=np.int8)
-    samples = [c for c in corridors if getattr(c, "centres", None) is not None and len(c.centres)]
-    if len(samples) != len(corridors) or not candidates:
-        return verdict
-    from scipy.spatial import cKDTree
+@dataclass(frozen=True, slots=True)
+class _CarryChecks:
+    """The carrying motion's collision checks, as plan validation makes them: both paths
+    densified (`envmanip_tamp.samplers.walking_path.densify`) so that no footprint point
+    moves more than `CHECK_STEP` between checked poses, the robot's points within
+    `ROBOT_TURN_RADIUS` of its centre, the object's within its footprint radius."""
 
-    centres = np.array([(p.x, p.y) for p in candidates])
-    far = np.ones(len(candidates), dtype=bool)
-    on = np.zeros(len(candidates), dtype=bool)
-    radius = shape.footprint_radius()
-    for corridor in samples:
-        distance, _ = cKDTree(corridor.centres).query(centres)
-        inner = min(corridor.length, corridor.width) / 2.0
-        outer = math.hypot(corridor.length, corridor.width) / 2.0
-        on |= distance < inner - 1e-6
-        far &= distance > outer + radius + 1e-3
-    verdict[on] = _ON
-    verdict[far & ~on] = _OFF
-    return verdict
+    robot_free: Callable[[Pose2D], bool]
+    object_free: Callable[[Pose2D], bool]
+    object_radius: float
+
+    def clear(self, robot_path: Sequence[Pose2D], object_path: Sequence[Pose2D]) -> bool:
+        """Whether the robot following ``robot_path`` and the object following ``object_path``
+        (straight moves between waypoints, the heading the short way) stay clear; the
+        first poses (where both stand) are not checked."""
+        for path, free, radius in ((robot_path, self.robot_free, ROBOT_TURN_RADIUS),
+                                   (object_path, self.object_free, self.object_radius)):
+            dense = densify(np.array([q.as_tuple() for q in path]), CHECK_STEP, radius)
+            if not all(free(Pose2D(float(x), float(y), float(t))) for x, y, t in dense[1:]):
+                return False
+        return True
+
+
+class _CorridorScreen:
+    """Whether candidate footprints touch any corridor, decided a ring at a time.
+
+    Corridors with sampled centres (`envmanip_tamp.samplers.corridor.Corridor`) are
+    prefiltered by the distance of each candidate's centre to the nearest sample (inside a
+    sample's inscribed circle: surely on it; beyond both circumradii: surely off), and the
+    rest tested exactly in one vectorised pass (`shape_overlaps`); other corridors are
+    left to `exact`, one candidate at a time."""
+
+    def __init__(self, shape: Shape, corridors: Sequence[Corridor]) -> None:
+        from scipy.spatial import cKDTree
+
+        self.shape, self.corridors = shape, list(corridors)
+        self.vectorised = bool(self.corridors) and all(
+            getattr(c, "centres", None) is not None and len(c.centres) for c in self.corridors)
+        self.trees = [cKDTree(c.centres) for c in self.corridors] if self.vectorised else []
+
+    def verdicts(self, ring: Sequence[Pose2D]) -> list[bool | None]:
+        """Per candidate: on a corridor (True), off every corridor (False), or None (ask
+        `exact`)."""
+        if not self.corridors:
+            return [False] * len(ring)
+        if not self.vectorised:
+            return [None] * len(ring)
+        from envmanip_tamp.samplers.corridor import shape_overlaps
+
+        poses = np.array([p.as_tuple() for p in ring])
+        radius = self.shape.footprint_radius()
+        on = np.zeros(len(ring), dtype=bool)
+        unknown = np.zeros(len(ring), dtype=bool)
+        for corridor, tree in zip(self.corridors, self.trees):
+            distance, _ = tree.query(poses[:, :2])
+            inner = min(corridor.length, corridor.width) / 2.0
+            outer = math.hypot(corridor.length, corridor.width) / 2.0
+            on |= distance < inner - 1e-6
+            unknown |= (distance <= outer + radius + 1e-3)
+        ask = np.flatnonzero(unknown & ~on)
+        for corridor, tree in zip(self.corridors, self.trees):
+            if not ask.size:
+                break
+            hit = shape_overlaps(corridor, self.shape, poses[ask], tree=tree)
+            on[ask[hit]] = True
+            ask = ask[~hit]
+        return on.tolist()
+
+    def exact(self, pose: Pose2D) -> bool:
+        footprint = Footprint.of_shape(self.shape, pose)
+        return any(c.overlaps(footprint) for c in self.corridors)
 
 
 def _summary(rejected: dict[str, int]) -> str:

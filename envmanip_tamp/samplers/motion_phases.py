@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
-from envmanip_tamp.backends.whole_body_ik import solve_ik, standing_problem
+from envmanip_tamp.backends.whole_body_ik import QpWorkspace, solve_ik, standing_problem
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
 from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget, Posture, hand_tasks
 from envmanip_tamp.samplers.whole_body_motion import (
@@ -123,13 +123,16 @@ def cartesian_motion(robot: PinocchioRobot, stance: Pose2D, start_q: np.ndarray,
     length = max(float(np.linalg.norm(m)) for m in moves.values())
     n = max(1, math.ceil(length / settings.cartesian_step - 1e-9))
 
+    base = standing_problem(robot, stance.as_tuple(), hand_tasks(robot, targets))
+    workspace = QpWorkspace()  # every waypoint's QP has the same sparsity: one solver, updated
+
     def solve(t: float, seed: np.ndarray) -> tuple[np.ndarray | None, PostureFault | None]:
         """The posture with the hands ``t`` of the way, from ``seed``; a fault of None with no
         posture means the IK did not converge (a closer seed may help)."""
         moved = [HandWorldTarget(g.hand, tuple(np.asarray(g.position) + t * moves[g.hand]),
                                  g.approach) for g in targets]
-        problem = standing_problem(robot, stance.as_tuple(), hand_tasks(robot, moved))
-        result = solve_ik(robot, problem, seed, settings.hand_ik)
+        problem = base.retargeted(hands=hand_tasks(robot, moved))
+        result = solve_ik(robot, problem, seed, settings.hand_ik, workspace)
         if not result.success:
             return None, None
         fault = checker.fault(result.q)
@@ -188,7 +191,7 @@ def _approach_back(robot: PinocchioRobot, q: np.ndarray, targets: Sequence[HandW
 
 
 def _remaining(budget: Budget, deadline: float) -> Budget:
-    return Budget(budget.attempts, max(0.0, deadline - time.perf_counter()))
+    return Budget(budget.attempts, max(0.0, deadline - time.perf_counter()), budget.stop_at)
 
 
 def _back_off(robot: PinocchioRobot, stance: Pose2D, grasp: Posture | np.ndarray,

@@ -198,6 +198,23 @@ class ReachableArea:
         """:meth:`contains` for a world point (m) and the stance's floor pose."""
         return self.contains(hand, to_stance_frame(point, stance))
 
+    def contains_world_many(self, hand: str, point: Sequence[float], stances: Sequence[Pose2D]) -> np.ndarray:
+        """:meth:`contains_world` of one world point (m) for many stances at once, a
+        boolean array (same arithmetic, vectorised over the stances)."""
+        x, y, z = (float(v) for v in point)
+        cos = np.array([math.cos(st.yaw) for st in stances])
+        sin = np.array([math.sin(st.yaw) for st in stances])
+        dx = x - np.array([st.x for st in stances])
+        dy = y - np.array([st.y for st in stances])
+        local = (cos * dx + sin * dy, -sin * dx + cos * dy, np.full(len(stances), z))
+        grid, inside = self.grid, np.ones(len(stances), dtype=bool)
+        cells = []
+        for values, (lo, _), size in zip(local, (grid.x, grid.y, grid.z), grid.shape):
+            i = np.floor((values - lo) / grid.step + 0.5).astype(np.int64)
+            inside &= (i >= 0) & (i < size)
+            cells.append(np.clip(i, 0, size - 1))
+        return inside & self.maps[hand][cells[0], cells[1], cells[2]].astype(bool)
+
     def points(self, hand: str) -> np.ndarray:
         """Centres (N, 3) of the cells ``hand`` reaches, stance frame, m."""
         return self.grid.lower + self.grid.step * np.argwhere(self.maps[hand]).astype(float)

@@ -84,6 +84,7 @@ def standing_candidates(
     for grasp in grasps:
         targets = grasp_targets(grasp, object_pose)
         centre, facing = grasp_facing(targets)
+        poses = []
         for distance in DISTANCES:
             for lateral in LATERAL:
                 for offset in HEADINGS:
@@ -91,9 +92,11 @@ def standing_candidates(
                     ahead = np.array([math.cos(heading), math.sin(heading)])
                     side = np.array([-ahead[1], ahead[0]])
                     x, y = centre - distance * ahead + lateral * side
-                    pose = Pose2D(float(x), float(y), heading)
-                    if all(area.contains_world(t.hand, t.position, pose) for t in targets):
-                        out.append((pose, grasp, targets))
+                    poses.append(Pose2D(float(x), float(y), heading))
+        reached = np.ones(len(poses), dtype=bool)
+        for t in targets:
+            reached &= area.contains_world_many(t.hand, t.position, poses)
+        out += [(pose, grasp, targets) for pose, ok in zip(poses, reached) if ok]
     return out
 
 
@@ -108,6 +111,8 @@ def search_standing_location(
     rng: np.random.Generator,
     budget: Budget,
     preferred_heading: float | None = None,
+    confirm: Callable[[Stance], Outcome] | None = None,
+    heading_slack: float = 0.0,
 ) -> Outcome[Stance]:
     """Find where to stand to grasp an object standing at ``object_pose``.
 
@@ -119,7 +124,15 @@ def search_standing_location(
             leaves out the hands touching the grasped object).
         budget: ``attempts`` is the number of candidates confirmed with IK at most.
         preferred_heading: the walking direction (rad) the stance should be closest to.
+        confirm: the caller's further check of a stance IK confirmed (a reach motion from
+            it); a stance it fails counts as one whose IK failed (its grasp waits behind
+            the others) and the search goes on.
+        heading_slack: headings within this many radians of one another, counted from the
+            preferred one, are preferred alike, and among them the squarest stance (facing
+            the grasp most directly) comes first; 0 keeps the strict heading order.
     """
+    if budget.expired():
+        return Outcome.fail(Failure.BUDGET, "time limit reached before the standing location search")
     deadline = budget.deadline()
     candidates = standing_candidates(grasps, object_pose, area)
     if not candidates:
@@ -127,6 +140,17 @@ def search_standing_location(
 
     def error(pose: Pose2D) -> float:
         return 0.0 if preferred_heading is None else abs(wrap_angle(pose.yaw - preferred_heading))
+
+    facing: dict[str, float] = {}
+    for _, grasp, targets in candidates:
+        if grasp.name not in facing:
+            facing[grasp.name] = grasp_facing(targets)[1]
+
+    def preference(k: int) -> tuple[float, float]:
+        pose, grasp, _ = candidates[k]
+        if heading_slack <= 0.0:
+            return round(error(pose), 6), 0.0
+        return math.floor(error(pose) / heading_slack), round(abs(wrap_angle(pose.yaw - facing[grasp.name])), 6)
 
     free = [i for i in range(len(candidates)) if footprint_free(candidates[i][0])]
     if not free:
@@ -139,16 +163,20 @@ def search_standing_location(
     remaining = set(free)
     tried = 0
     while remaining and tried < budget.attempts and not (tried and time.perf_counter() > deadline):
-        i = min(remaining, key=lambda k: (failed_grasps.get(candidates[k][1].name, 0),
-                                          round(error(candidates[k][0]), 6), k))
+        i = min(remaining, key=lambda k: (failed_grasps.get(candidates[k][1].name, 0), *preference(k), k))
         remaining.discard(i)
         pose, grasp, targets = candidates[i]
         tried += 1
         seed = seed_from_area(robot, area, pose, targets)
-        outcome = solve_grasp_posture(robot, pose, targets, rng=rng, budget=IK_BUDGET, collides=collides,
+        outcome = solve_grasp_posture(robot, pose, targets, rng=rng, budget=IK_BUDGET.until(budget.stop_at),
+                                      collides=collides,
                                       seed_q=seed)
         if outcome.ok:
-            return Outcome.success(Stance(pose, grasp, targets, outcome.value, error(pose)))
+            stance = Stance(pose, grasp, targets, outcome.value, error(pose))
+            confirmed = confirm(stance) if confirm is not None else outcome
+            if confirmed.ok:
+                return Outcome.success(stance)
+            outcome = confirmed
         failures[str(outcome.failure)] = failures.get(str(outcome.failure), 0) + 1
         failed_grasps[grasp.name] = failed_grasps.get(grasp.name, 0) + 1
     reason = max(failures, key=failures.get) if failures else str(Failure.BUDGET)

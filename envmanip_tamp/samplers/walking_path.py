@@ -11,7 +11,8 @@ narrower than its width) and turning on the spot. `sample_walking_path`:
    planner on a fresh tree with a doubled check budget after each failed run;
 3. certifies the result (`WalkingValidity.motion_certified`: from each checked pose the
    next is as far as that pose's clearance allows, so no footprint point can touch an
-   obstacle in between); a path that fails is never returned;
+   obstacle in between); a path that fails is never returned; a certified path is pulled
+   taut (`pulled_taut`: waypoints a certified straight move can skip are left out);
 4. on failure, runs the complete check (`path_exists_proof`, the optimistic configuration
    grid of `envmanip_tamp.samplers.cspace_grid`) to tell a proof that no path exists
    (``PROVEN_NO_PATH``) from a planner that ran out of budget (``NO_PATH``).
@@ -39,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from envmanip_tamp.backends.ompl_planning import plan_se2
-from envmanip_tamp.samplers.base import Budget, Failure, Outcome
+from envmanip_tamp.samplers.base import Budget, Failure, Outcome, TimeLimitReached
 from envmanip_tamp.samplers.cspace_grid import ConfigurationGrid, GridSpec, build_grid
 from envmanip_tamp.samplers.walking_world import (
     CHECK_STEP,
@@ -54,7 +55,7 @@ from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 __all__ = [
     "CHECK_STEP", "FclWalkingWorld", "FootprintWalkingWorld", "GoalRegion", "PathProof", "WalkingCache",
     "WalkingPath", "WalkingValidity", "WalkingWorld", "check_path", "densify", "path_exists_proof",
-    "sample_walking_path",
+    "pulled_taut", "sample_walking_path",
 ]
 
 PROOF_RESOLUTION = 0.02
@@ -72,7 +73,7 @@ STRICT_CHECKS = 4000
 STRICT_ATTEMPTS = 2
 """Planner runs on the clearance field alone (`WalkingValidity.strict`) before those that
 ask the world about poses close to obstacles."""
-PROVE_AFTER_ATTEMPTS = 1
+PROVE_AFTER_ATTEMPTS = 2
 """Failed planner runs with collision checks after which the complete check is consulted."""
 PLANNER_RANGE = 1.0
 """The planner's extension step (m, SE(2) distance)."""
@@ -251,6 +252,7 @@ def path_exists_proof(
     headings: int = PROOF_HEADINGS,
     end_radius_m: float = PROOF_END_RADIUS,
     cache: WalkingCache | None = None,
+    deadline: float | None = None,
 ) -> PathProof:
     """The complete check at a stated resolution: can a walking path from ``start`` to
     ``goal`` exist with ``ignore`` absent? See `PathProof` for what a proof states.
@@ -258,14 +260,19 @@ def path_exists_proof(
     Cost: building the optimistic grid and labelling its components, about 0.4 s for a
     10 m x 8 m floor at the default 2 cm and 64 bins (cached in ``cache`` by obstacle
     geometry); cheap when the grid is cached.
+
+    Raises:
+        TimeLimitReached: ``deadline`` (a ``time.perf_counter()`` value) passed while the
+            grid was built, or before its components were labelled.
     """
     t0 = time.perf_counter()
     region = _as_region(goal)
     spec = _proof_spec(world, resolution, headings)
     obstacles = world.obstacle_footprints(ignore=frozenset(ignore))
     footprint = tuple(world.footprint)
-    grid = (cache.grid(obstacles, spec, footprint, "optimistic") if cache is not None
-            else build_grid(obstacles, spec, footprint, mode="optimistic"))
+    grid = (cache.grid(obstacles, spec, footprint, "optimistic", deadline=deadline) if cache is not None
+            else build_grid(obstacles, spec, footprint, mode="optimistic", deadline=deadline))
+    grid.label(deadline)
     return _verdict(grid, start, region, end_radius_m, t0)
 
 
@@ -310,6 +317,28 @@ def _cached_proof(world: WalkingWorld, start: Pose2D, region: GoalRegion, ignore
 
 # --- the sampler --------------------------------------------------------------------------
 
+PULL_TRIES = 8
+"""Farther waypoints tried per waypoint when a certified path is pulled taut."""
+
+
+def pulled_taut(validity: WalkingValidity, path: np.ndarray) -> np.ndarray:
+    """A certified (N, 3) ``path`` with the waypoints it can skip left out: from each kept
+    waypoint, the farthest of up to `PULL_TRIES` later ones (evenly spread, the last
+    first) that a certified straight motion reaches is kept next. The result is certified
+    (every move is a certified motion) and never longer; it has no random choice."""
+    path = np.asarray(path, dtype=float).reshape(-1, 3)
+    if len(path) <= 2:
+        return path
+    kept = [0]
+    i = 0
+    last = len(path) - 1
+    while i < last:
+        farther = np.unique(np.linspace(i + 2, last, PULL_TRIES).round().astype(int))[::-1] if i + 2 <= last else ()
+        nxt = next((int(j) for j in farther if validity.motion_certified(path[i], path[j])), i + 1)
+        kept.append(nxt)
+        i = nxt
+    return path[kept]
+
 
 def sample_walking_path(
     world: WalkingWorld,
@@ -341,17 +370,30 @@ def sample_walking_path(
     Returns:
         The path (its waypoints start at ``start`` and end in the goal region), or a failure:
         ``COLLISION`` (the start collides), ``PROVEN_NO_PATH`` (with the proof's statement in
-        the detail), ``NO_PATH`` (the budget ran out; the grid did not rule a path out).
+        the detail), ``NO_PATH`` (the budget ran out; the grid did not rule a path out),
+        ``BUDGET`` (the budget's hard deadline, `Budget.stop_at`, passed first).
     """
+    if budget.expired():
+        return Outcome.fail(Failure.BUDGET, "time limit reached before planning a walk")
+    try:
+        return _sample_walking_path(world, start, goal, rng=rng, budget=budget, ignore=ignore, planner=planner,
+                                    cache=cache, prove=prove, step_m=step_m)
+    except TimeLimitReached as stop:
+        return Outcome.fail(Failure.BUDGET, str(stop))
+
+
+def _sample_walking_path(world: WalkingWorld, start: Pose2D, goal: Goal, *, rng: np.random.Generator,
+                         budget: Budget, ignore: Collection[str], planner: str, cache: WalkingCache | None,
+                         prove: bool, step_m: float) -> Outcome[WalkingPath]:
     t0 = time.perf_counter()
-    deadline = t0 + budget.time_s
+    deadline = budget.deadline()
     ignore = frozenset(ignore)
     region = _as_region(goal)
     validity = WalkingValidity(world, ignore, cache=cache)
     radius = validity.radius
 
     def prove_now() -> PathProof:
-        return path_exists_proof(world, start, region, ignore=ignore, cache=cache)
+        return path_exists_proof(world, start, region, ignore=ignore, cache=cache, deadline=budget.stop_at)
 
     def failed(failure: Failure, detail: str) -> Outcome[WalkingPath]:
         return Outcome.fail(failure, f"{detail} [{validity.checks} checks, {time.perf_counter() - t0:.3f} s]")
@@ -403,7 +445,8 @@ def sample_walking_path(
             for path, how in ((plan.path, "planned, shortcut"), (plan.raw_path, "planned")):
                 if validity.path_certified(path):
                     mode = "clearance field" if attempt < STRICT_ATTEMPTS else "collision checks"
-                    return done(path, f"{how} ({plan.planner} on the {mode}, run {attempt + 1})")
+                    return done(pulled_taut(validity, path), f"{how}, pulled taut ({plan.planner} on the {mode}, "
+                                                             f"run {attempt + 1})")
             resolution /= 2.0  # it failed validation: plan again, checking motions finer
             continue
         if prove and proof is None and attempt + 1 >= STRICT_ATTEMPTS + PROVE_AFTER_ATTEMPTS:
@@ -415,4 +458,6 @@ def sample_walking_path(
         if proof.no_path:
             return failed(Failure.PROVEN_NO_PATH, proof.detail)
     why = f"; {proof.detail}" if proof is not None else ""
+    if budget.expired():
+        return failed(Failure.BUDGET, f"time limit reached while planning a walk{why}")
     return failed(Failure.NO_PATH, f"the planner found no path within its budget{why}")

@@ -208,15 +208,54 @@ class WalkingCache:
         return self._get(self._fields, key, make, self.max_fields)
 
     def grid(self, obstacles: Sequence[Footprint], spec: GridSpec, footprint: tuple[float, float],
-             mode: str) -> ConfigurationGrid:
+             mode: str, *, deadline: float | None = None) -> ConfigurationGrid:
+        """The grid, built if it is not cached (``deadline``: see `build_grid`)."""
         key = (_geometry_key(obstacles), spec, footprint, mode)
-        return self._get(self._grids, key, lambda: build_grid(obstacles, spec, footprint, mode=mode),
+        return self._get(self._grids, key,
+                         lambda: build_grid(obstacles, spec, footprint, mode=mode, deadline=deadline),
                          self.max_grids)
 
     def cached_grid(self, obstacles: Sequence[Footprint], spec: GridSpec, footprint: tuple[float, float],
                     mode: str) -> ConfigurationGrid | None:
         """The grid if it is in the cache (never builds one)."""
         return self._grids.get((_geometry_key(obstacles), spec, footprint, mode))
+
+
+def disk_reachability(world: WalkingWorld, start: Pose2D, *, ignore: Collection[str] = (),
+                      cache: WalkingCache | None = None) -> Callable[[Pose2D], bool]:
+    """A cheap screen of where the robot standing at ``start`` might walk with ``ignore``
+    absent: ``maybe(pose)`` is False only where no walk can lead (a proof, never a guess).
+
+    Any collision-free footprint contains the disk inscribed in it (radius half its shorter
+    side), so along any walk that disk keeps clear of the obstacles (less the world's contact
+    tolerance). On the clearance field's raster a cell is kept if its centre is that far
+    from the obstacles, less the field's slack (half a cell diagonal); a walk then passes
+    through kept cells only, each next to the one before. Poses whose cell is not in the
+    8-connected component of the start's are unreachable. Costs one component labelling of
+    the floor raster (a few ms; the field is shared through ``cache``).
+    """
+    from scipy import ndimage
+
+    obstacles = world.obstacle_footprints(ignore=frozenset(ignore))
+    field = (cache.field(obstacles, world.bounds) if cache is not None
+             else build_clearance_field(obstacles, world.bounds))
+    radius = min(world.footprint) / 2.0
+    kept = field.distance >= radius - world.tolerance - field.slack - 1e-9
+    labels, _ = ndimage.label(kept, structure=np.ones((3, 3), dtype=bool))
+    nx, ny = labels.shape
+
+    def cell(pose: Pose2D) -> int:
+        ix = min(max(int((pose.x - field.lower[0]) / field.resolution), 0), nx - 1)
+        iy = min(max(int((pose.y - field.lower[1]) / field.resolution), 0), ny - 1)
+        return int(labels[ix, iy])
+
+    home = cell(start)
+
+    def maybe(pose: Pose2D) -> bool:
+        """False only if no walk from the start reaches ``pose``."""
+        return home == 0 or cell(pose) == home
+
+    return maybe
 
 
 class WalkingValidity:

@@ -37,6 +37,7 @@ from envmanip_tamp.backends.whole_body_ik import (
     HandTask,
     IkResult,
     IkSettings,
+    QpWorkspace,
     diagnose,
     solve_ik,
     standing_problem,
@@ -205,6 +206,7 @@ def solve_grasp_posture(robot: PinocchioRobot, stance: Pose2D,
     best: IkResult | None = None
     collisions: list[str] = []
     geometric_checked = False
+    workspace = QpWorkspace()  # the restarts' QPs share one sparsity pattern
     for attempt in range(max(1, budget.attempts)):
         if attempt > 0 and time.perf_counter() > deadline:
             break
@@ -215,7 +217,7 @@ def solve_grasp_posture(robot: PinocchioRobot, stance: Pose2D,
             seed[:7] = nominal[:7]
             seed[moving] = np.clip(nominal[moving] + rng.normal(0.0, SEED_NOISE, len(moving)),
                                    lower[moving - 7], upper[moving - 7])
-        result = solve_ik(robot, problem, seed, settings)
+        result = solve_ik(robot, problem, seed, settings, workspace)
         if result.success:
             names = tuple(collides(result.q)) if collides is not None else ()
             if not names:

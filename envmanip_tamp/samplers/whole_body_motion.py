@@ -41,14 +41,21 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 
 from envmanip_tamp.backends.ompl_joint_planning import interpolate_joints, plan_joint_path
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot, polygon_margin
-from envmanip_tamp.backends.whole_body_ik import IkProblem, IkSettings, solve_ik, supporting_joints
+from envmanip_tamp.backends.whole_body_ik import (
+    IkProblem,
+    IkSettings,
+    QpWorkspace,
+    problem_structure,
+    solve_ik,
+    supporting_joints,
+)
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
 from envmanip_tamp.world.robot import SIDES
 from envmanip_tamp.world.shapes import Pose2D
@@ -251,8 +258,10 @@ class _MotionSpace:
         # The box of x: the limits, widened by the checks' tolerance (the ends may touch them).
         self.lower = np.concatenate([lower[k], [0.0] if self.blended else []]) - 1e-9
         self.upper = np.concatenate([upper[k], [self.scale] if self.blended else []]) + 1e-9
-        self.problem = IkProblem((), checker.soles, checker.polygon, start,
-                                 np.concatenate([np.arange(6), legs]), legs)
+        variables = np.concatenate([np.arange(6), legs])
+        self.problem = IkProblem((), checker.soles, checker.polygon, start, variables, legs,
+                                 problem_structure(robot, variables, (), list(checker.soles)))
+        self._workspace = QpWorkspace()  # one clarabel solver, updated for every projection
         self.x_start, self.x_goal = self.coordinates(start, 0.0), self.coordinates(goal, 1.0)
         self._cache: dict[bytes, tuple[np.ndarray | None, PostureFault | None]] = {}
 
@@ -291,8 +300,8 @@ class _MotionSpace:
         if np.array_equal(x, self.x_goal):
             return self.goal, self.checker.fault(self.goal)
         seed = self.seed(x)
-        result = solve_ik(self.robot, replace(self.problem, nominal=seed), seed,
-                          self.checker.settings.projection)
+        result = solve_ik(self.robot, self.problem.retargeted(nominal=seed), seed,
+                          self.checker.settings.projection, self._workspace)
         if not result.success:
             return None, PostureFault(Failure.UNBALANCED, "no posture with the soles on the "
                                       f"stance and the CoM inside ({result.status})")
@@ -307,10 +316,11 @@ def joint_step(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(b[7:] - a[7:])))
 
 
-def _dense(space: _MotionSpace, waypoints: np.ndarray, max_step: float
+def _dense(space: _MotionSpace, waypoints: np.ndarray, max_step: float, deadline: float | None = None
            ) -> tuple[list[np.ndarray] | None, str]:
     """The checked postures of the polyline ``waypoints`` (in planning coordinates), or None
-    and where and why it fails."""
+    and where and why it fails (``deadline``, the run's hard deadline as a
+    ``time.perf_counter()`` value, passing counts as a failure)."""
     depth = space.checker.settings.refine_depth
     postures = [space.start]
     total = len(waypoints) - 1
@@ -334,6 +344,8 @@ def _dense(space: _MotionSpace, waypoints: np.ndarray, max_step: float
     for i in range(total):
         xa = waypoints[i]
         for xb in interpolate_joints(waypoints[i], waypoints[i + 1], max_step):
+            if deadline is not None and time.perf_counter() > deadline:
+                return None, "time budget spent"
             qb, fault = space.evaluate(xb)
             where = f"segment {i + 1}/{total}" if total > 1 else "posture"
             if fault is not None:
@@ -389,7 +401,7 @@ def plan_whole_body_motion(robot: PinocchioRobot, stance: Pose2D, start_q: np.nd
     if np.array_equal(start, goal):
         return Outcome.success(PostureSequence.of([start], "straight"))
     space = _MotionSpace(checker, start, goal)
-    postures, why = _dense(space, np.array([space.x_start, space.x_goal]), max_step_rad)
+    postures, why = _dense(space, np.array([space.x_start, space.x_goal]), max_step_rad, budget.stop_at)
     if postures is not None:
         return Outcome.success(PostureSequence.of(postures, "straight"))
     reasons = [f"straight line: {why}"]
@@ -405,7 +417,7 @@ def plan_whole_body_motion(robot: PinocchioRobot, stance: Pose2D, start_q: np.nd
                            f"({plan.checks} checks)")
             return Outcome.fail(Failure.NO_PATH, "; ".join(reasons))
         for path in (plan.path, plan.raw_path):
-            postures, why = _dense(space, path, max_step_rad)
+            postures, why = _dense(space, path, max_step_rad, budget.stop_at)
             if postures is not None:
                 return Outcome.success(PostureSequence.of(postures, "rrtconnect"))
         reasons.append(f"RRT-Connect round {rounds}: its path fails the dense check, {why}")

@@ -57,6 +57,7 @@ from envmanip_tamp.symbolic import model as m
 from envmanip_tamp.symbolic.costs import cost_criterion
 from envmanip_tamp.symbolic.problem import GroundAtom, Problem
 from envmanip_tamp.symbolic.search import plan_search
+from envmanip_tamp.symbolic.state import State
 from envmanip_tamp.symbolic.successors import GroundAction, Task
 
 log = logging.getLogger(__name__)
@@ -729,17 +730,14 @@ class _Checker:
         return {a[1]: self.k.values[a[2]].pose for a in self.atoms if a[0] == "object-at"}
 
     def step(self, name: str, args: tuple[str, ...]) -> None:
+        """Apply ``(name args)`` if it is applicable in the current state, else raise."""
         task = self.task()
-        from envmanip_tamp.symbolic.state import State
-
         state = State(self.atoms, task.initial_state.metrics)
-        action = task.problem.domain.action(name)
-        binding = dict(zip((v.name for v in action.parameters), args))
-        if not task.facts(state).holds(action.precondition, binding):
-            raise _BindingFailed(f"({name} {' '.join(args)}) is not applicable with the values found")
-        ground = task._ground(next(s for s in task._schemas if s.action.name == name), args, binding,
-                              task.facts(state))
-        self.atoms = (self.atoms - ground.deletes) | ground.adds
+        for action in task.applicable(state):
+            if action.name == name and action.args == args:
+                self.atoms = task.apply(state, action).atoms
+                return
+        raise _BindingFailed(f"({name} {' '.join(args)}) is not applicable with the values found")
 
     def goal_reached(self) -> bool:
         return ("robot-at", GOAL) in self.atoms

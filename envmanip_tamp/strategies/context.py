@@ -12,6 +12,7 @@ from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
 from envmanip_tamp.samplers.base import SamplerStats
+from envmanip_tamp.symbolic.model import Domain
 from envmanip_tamp.samplers.reachable_area import ReachableArea, load_or_build
 from envmanip_tamp.samplers.walking_world import FclWalkingWorld, WalkingCache
 from envmanip_tamp.world.scene import Scene
@@ -31,6 +32,7 @@ class PlanningContext:
         walking: the walking-path view of ``collision`` and its cache.
         area: the robot's reachable area.
         rng: the run's random generator; stats: the run's sampler statistics.
+        domain: the symbolic domain the run plans with (the generic strategy's actions).
     """
 
     scene: Scene
@@ -42,6 +44,7 @@ class PlanningContext:
     area: ReachableArea
     rng: np.random.Generator
     stats: SamplerStats = field(default_factory=SamplerStats)
+    domain: Domain | None = None
 
     @classmethod
     def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None,

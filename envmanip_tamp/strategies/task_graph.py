@@ -1,23 +1,30 @@
 """The `task-graph` strategy: the paper's environment manipulation task graph (section V).
 
-1. With every movable object removed, the complete check of the walking space decides at
-   once whether start and goal can be connected at all; if not, the scene is unsolvable.
-2. The task graph (`task_graph_model`) is built from the free-space regions, and its
+1. The task graph (`task_graph_model`) is built from the free-space regions, and its
    routes are enumerated in nondecreasing cost under the chosen criterion.
+2. If it has no route at all, the complete check of the walking space, with every movable
+   object removed, says whether start and goal can be connected at all; if not, the scene
+   is unsolvable (``disconnected``, with the proof's statement). A graph with a route
+   needs no proof (it costs about 0.35 s on a 10 m x 8 m floor), so it is skipped.
 3. Each route is refined object by object (`refine.refine_route`); a route that fails is
    recorded with its reason and the next-best route is tried, until one refines, the
    routes run out (no plan), or the time limit passes.
+
+The deadline reaches every step: the grids stop between heading bins
+(`TimeLimitReached`), the samplers through their budgets (`Budget.until`), the refinement
+between its steps; the result is then ``timeout`` with a reason saying where it stopped.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
-import time
 from dataclasses import dataclass
 
+from envmanip_tamp.samplers.base import TimeLimitReached
 from envmanip_tamp.samplers.walking_path import GoalRegion, path_exists_proof
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.refine import Refinement, refine_route
+from envmanip_tamp.strategies.refine import TIME_LIMIT, Refinement, past, refine_route
 from envmanip_tamp.strategies.task_graph_model import build_task_graph, routes
 
 log = logging.getLogger(__name__)
@@ -35,30 +42,62 @@ class StrategyResult:
 
 
 def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> StrategyResult:
-    """Plan with the task graph under ``cost``; stop at ``deadline`` (``time.perf_counter()``)."""
+    """Plan with the task graph under ``cost``; stop at ``deadline`` (``time.perf_counter()``).
+
+    Every step (the proof, the task graph, each sampler call of a refinement) is cut short at
+    the deadline, and the result is then ``timeout`` with what was being done.
+    """
+    if past(deadline):
+        return _timeout("before planning", ())
     scene = ctx.scene
-    everything = tuple(obj.name for obj in scene.movable)
-    proof = path_exists_proof(ctx.walking, scene.start, GoalRegion.of_goal(scene.goal), ignore=everything,
-                              cache=ctx.cache)
-    if proof.no_path:
-        return StrategyResult("unsolvable", f"disconnected: even with every movable object removed, {proof.detail}",
-                              None)
-    graph = build_task_graph(scene)
     attempts: list[tuple[tuple[str, ...], str]] = []
-    for route in routes(graph, cost):
-        if time.perf_counter() > deadline:
-            return StrategyResult("timeout", f"time limit reached after {len(attempts)} route(s)", None,
-                                  tuple(attempts))
-        log.info("refining route %s (graph cost %.3f)", list(route.objects) or "[]", route.cost)
-        with ctx.collision.saved():
-            outcome = refine_route(ctx, route.objects)
-        if outcome.ok:
-            return StrategyResult("solved", None, outcome.value, tuple(attempts))
-        log.info("route %s failed: %s", list(route.objects), outcome)
-        attempts.append((route.objects, str(outcome)))
+    try:
+        graph = build_task_graph(scene, deadline=deadline)
+        found = routes(graph, cost)
+        first = next(found, None)
+        if first is None:
+            disconnected = _disconnected(ctx, deadline)
+            if disconnected is not None:
+                return disconnected
+        for route in itertools.chain((first,) if first is not None else (), found):
+            if past(deadline):
+                return _timeout(f"after {len(attempts)} route(s)", attempts)
+            log.info("refining route %s (graph cost %.3f)", list(route.objects) or "[]", route.cost)
+            with ctx.collision.saved():
+                outcome = refine_route(ctx, route.objects, deadline=deadline)
+            if outcome.ok:
+                return StrategyResult("solved", None, outcome.value, tuple(attempts))
+            if past(deadline):
+                return _timeout(f"while refining route [{', '.join(route.objects)}] ({outcome.detail})",
+                                attempts)
+            log.info("route %s failed: %s", list(route.objects), outcome)
+            attempts.append((route.objects, str(outcome)))
+        if attempts:
+            disconnected = _disconnected(ctx, deadline)
+            if disconnected is not None:
+                return disconnected
+    except TimeLimitReached as stop:
+        return _timeout(str(stop).removeprefix(TIME_LIMIT).strip(), attempts)
     if not attempts:
         return StrategyResult("unsolvable", "no route: the task graph has no route from the start to the goal "
                                             "through displaceable objects", None)
     tried = "; ".join(f"[{', '.join(r) or 'no displacement'}]: {why}" for r, why in attempts[:5])
     return StrategyResult("unsolvable", f"no route: every task-graph route failed to refine ({tried})", None,
                           tuple(attempts))
+
+
+def _disconnected(ctx: PlanningContext, deadline: float) -> StrategyResult | None:
+    """``unsolvable`` if the complete check proves that even with every movable object
+    removed no walk joins start and goal; None if it does not."""
+    scene = ctx.scene
+    proof = path_exists_proof(ctx.walking, scene.start, GoalRegion.of_goal(scene.goal),
+                              ignore=tuple(obj.name for obj in scene.movable), cache=ctx.cache,
+                              deadline=deadline)
+    if not proof.no_path:
+        return None
+    return StrategyResult("unsolvable", f"disconnected: even with every movable object removed, {proof.detail}",
+                          None)
+
+
+def _timeout(when: str, attempts) -> StrategyResult:
+    return StrategyResult("timeout", f"{TIME_LIMIT} {when}", None, tuple(attempts))

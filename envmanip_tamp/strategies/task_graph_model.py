@@ -54,6 +54,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from envmanip_tamp.errors import EnvmanipError
+from envmanip_tamp.samplers.base import stop_if_past
 from envmanip_tamp.samplers.cspace_grid import (
     ConfigurationGrid,
     GridSpec,
@@ -124,10 +125,13 @@ class TaskGraph:
     grid: ConfigurationGrid
 
 
-def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 64) -> TaskGraph:
+def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 64,
+                     deadline: float | None = None) -> TaskGraph:
     """The task graph of ``scene`` on a conservative grid of ``resolution`` (m) and
     ``headings`` heading bins. Raises `EnvmanipError` if a movable is called ``start``
-    or ``goal``."""
+    or ``goal``, and `envmanip_tamp.samplers.base.TimeLimitReached` if ``deadline`` (a
+    ``time.perf_counter()`` value) passes while the grid is built or before its regions
+    are labelled."""
     names = [obj.name for obj in scene.movable]
     clash = sorted({START, GOAL} & set(names))
     if clash:
@@ -135,12 +139,16 @@ def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 
                             "reserved task-graph nodes")
     fixed = [Footprint.of_shape(f.shape, f.pose) for f in scene.fixed]
     spec = GridSpec(resolution, headings, *scene.bounds)
-    grid = build_grid(fixed + [obj.footprint() for obj in scene.movable], spec, scene.robot.footprint)
+    grid = build_grid(fixed + [obj.footprint() for obj in scene.movable], spec, scene.robot.footprint,
+                      deadline=deadline)
+    grid.label(deadline)
 
     regions: dict[str, frozenset[int]] = {START: _start_regions(grid, scene.start)}
     floor = ~rasterise(fixed, spec)
     for obj in scene.movable:
+        stop_if_past(deadline, "finding the regions the task graph's objects touch")
         regions[obj.name] = _object_regions(grid, floor, obj)
+    stop_if_past(deadline, "estimating the task graph's walking distances")
     regions[GOAL] = _goal_regions(grid, scene)
 
     anchors: dict[str, tuple[float, float]] = {START: (scene.start.x, scene.start.y)}

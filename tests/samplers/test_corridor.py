@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from envmanip_tamp.samplers.corridor import Corridor, sample_path_collides
+from envmanip_tamp.samplers.corridor import Corridor, sample_path_collides, shape_overlaps
 from envmanip_tamp.samplers.walking_path import (
     FootprintWalkingWorld,
     WalkingCache,
@@ -16,7 +16,7 @@ from envmanip_tamp.samplers.walking_path import (
     sample_walking_path,
 )
 from envmanip_tamp.world.footprint import Footprint, overlaps, separation
-from envmanip_tamp.world.shapes import Box, Pose2D
+from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D
 
 FOOT = (0.36, 0.62)
 PATH = np.array([[1.0, 1.0, 0.0], [3.0, 2.0, 1.0], [4.0, 4.0, -2.5], [2.0, 5.0, 3.0], [2.0, 5.0, -1.0]])
@@ -112,3 +112,15 @@ def test_a_displaced_object_off_the_corridor_keeps_the_path_valid():
         moved = FootprintWalkingWorld(world.bounds, FOOT, {**world.obstacles, "box": fp})
         for p in Corridor.along(path, FOOT, step_m=0.01).poses:
             assert not moved.footprint_collides(Pose2D(*p))
+
+
+@pytest.mark.parametrize("shape", [Box((0.45, 0.45, 0.9)), Box((0.4, 0.3, 0.3)), Cylinder(0.17, 0.4)],
+                         ids=["chair", "box", "trash-box"])
+def test_vectorised_overlaps_of_many_poses_agree_with_one_footprint_at_a_time(shape):
+    corridor = Corridor.along(np.array([[0.0, 0.0, 0.0], [2.0, 1.0, 0.5], [3.0, 3.0, 1.5], [1.0, 4.0, 3.0]]),
+                              (0.36, 0.62))
+    rng = np.random.default_rng(3)
+    poses = np.column_stack([rng.uniform(-1, 4, 3000), rng.uniform(-1, 5, 3000), rng.uniform(-3, 3, 3000)])
+    fast = shape_overlaps(corridor, shape, poses)
+    slow = [corridor.overlaps(Footprint.of_shape(shape, Pose2D(*p))) for p in poses]
+    assert fast.tolist() == slow and 0 < fast.sum() < len(poses)

@@ -9,10 +9,13 @@ planner finds a path, and an optimistic disconnection only where no path exists.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
+from envmanip_tamp.samplers.base import TimeLimitReached
 from envmanip_tamp.samplers.cspace_grid import (
     FootprintFilter,
     GridSpec,
@@ -21,6 +24,7 @@ from envmanip_tamp.samplers.cspace_grid import (
     rasterise,
     signed_distance,
 )
+from envmanip_tamp.samplers.grid_labels import _label_pairs, _label_structure, _union_roots, label_wrapped
 from envmanip_tamp.samplers.walking_path import (
     FootprintWalkingWorld,
     WalkingCache,
@@ -158,7 +162,7 @@ def test_a_thin_heading_wrap_corridor():
     # a corridor passable only by turning through +-pi: walls leave headings near 0 blocked
     free = np.zeros((8, 5, 5), dtype=bool)
     free[7, 0, 0] = free[0, 0, 0] = True
-    from envmanip_tamp.samplers.cspace_grid import _label_wrapped
+    from envmanip_tamp.samplers.grid_labels import label_wrapped as _label_wrapped
 
     labels, roots = _label_wrapped(free)
     assert roots[labels[7, 0, 0]] == roots[labels[0, 0, 0]] != 0
@@ -240,3 +244,23 @@ def test_footprint_filter_verdicts_are_certain(seed):
     for pose, v in zip(poses, verdict):
         if v != -1:
             assert world.footprint_collides(Pose2D(*pose)) == (v == 0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_labelling_half_the_headings_of_a_symmetric_grid_gives_the_same_components(seed):
+    grid = build_grid(clutter(seed, 10), SPEC, FOOT, mode="optimistic")
+    fast_labels, fast_roots = label_wrapped(grid.free)
+    full, n = ndimage.label(grid.free, structure=_label_structure())
+    slow = _union_roots(n, _label_pairs(full[0], full[-1]))[full]
+    fast = fast_roots[fast_labels]
+    assert np.array_equal(fast > 0, slow > 0)
+    pairs = {(int(a), int(b)) for a, b in zip(fast[fast > 0], slow[slow > 0])}
+    assert len(pairs) == len({a for a, _ in pairs}) == len({b for _, b in pairs})  # one-to-one
+
+
+def test_building_a_grid_past_its_deadline_raises_time_limit_reached():
+    with pytest.raises(TimeLimitReached):
+        build_grid(clutter(0), SPEC, FOOT, deadline=time.perf_counter() - 1.0)
+    with pytest.raises(TimeLimitReached):
+        path_exists_proof(FootprintWalkingWorld(BOUNDS, FOOT, {}), Pose2D(0.5, 0.5), Pose2D(3.5, 2.5),
+                          deadline=time.perf_counter() - 1.0)

@@ -4,7 +4,9 @@ corridor, collision-free, reached by a collision-free carrying motion, and the c
 from __future__ import annotations
 
 import math
+import time
 
+import numpy as np
 import pytest
 
 from envmanip_tamp.samplers.base import Budget, Failure
@@ -14,6 +16,7 @@ from envmanip_tamp.samplers.displacement_location import (
     relative,
     search_displacement_location,
 )
+from envmanip_tamp.samplers.walking_path import densify
 from envmanip_tamp.world.footprint import Footprint, overlaps
 from envmanip_tamp.world.shapes import Box, Pose2D
 
@@ -113,3 +116,59 @@ def test_carrying_motion_must_be_clear():
     out = search_displacement_location(CHAIR, chair, stance, 1.5, object_free=object_free,
                                        robot_free=robot_free, corridors=[corridor], budget=BUDGET)
     assert out.ok and out.value.to_pose.y < 2.0
+
+
+def test_an_expired_budget_fails_at_once_without_testing_a_candidate():
+    asked = []
+    object_free, robot_free = room([])
+    out = search_displacement_location(
+        CHAIR, Pose2D(3.0, 2.0, 0.0), Pose2D(2.45, 2.0, 0.0), 1.5,
+        object_free=lambda p: asked.append(p) or object_free(p), robot_free=robot_free, corridors=[],
+        budget=BUDGET.until(time.perf_counter() - 1.0))
+    assert out.failure is Failure.BUDGET and asked == []
+
+
+def test_the_release_check_comes_before_planning_a_carry_and_only_for_otherwise_good_candidates():
+    chair = Pose2D(3.0, 2.0, 0.0)
+    stance = Pose2D(2.45, 2.0, 0.0)
+    corridor = StripCorridor(Pose2D(0.5, 2.0, 0.0), Pose2D(5.5, 2.0, 0.0))
+    object_free, robot_free = room([Footprint.rectangle(Pose2D(3.0, 2.9, 0.0), 4.0, 0.3)])  # go south
+
+    def robot_free_off_the_ditch(pose: Pose2D) -> bool:  # a ditch every straight carry south crosses
+        return robot_free(pose) and not 1.6 < pose.y < 1.95
+
+    events: list[tuple[str, Pose2D]] = []
+
+    def release_free(at: Pose2D) -> bool:
+        events.append(("release", at))
+        assert robot_free_off_the_ditch(at)  # only candidates that passed the cheaper tests
+        return len(events) % 3 == 0
+
+    def plan_carry(a: Pose2D, b: Pose2D):
+        events.append(("plan", b))
+        return None  # no way round the ditch
+
+    out = search_displacement_location(CHAIR, chair, stance, 1.5, object_free=object_free,
+                                       robot_free=robot_free_off_the_ditch, corridors=[corridor], budget=BUDGET,
+                                       release_free=release_free, plan_carry=plan_carry, planned_carries=3)
+    assert out.ok  # a candidate whose carry turns the robot clear of the ditch
+    plans = [k for k, (kind, _) in enumerate(events) if kind == "plan"]
+    assert 1 <= len(plans) <= 3  # planned_carries
+    for k in plans:  # each plan was asked right after its release check passed, for the same stance
+        assert events[k - 1] == ("release", events[k][1]) and k % 3 == 0
+
+
+def test_an_accepted_carry_passes_the_checks_validation_makes_densely():
+    chair = Pose2D(3.0, 2.0, 0.0)
+    stance = Pose2D(2.45, 2.0, 0.0)
+    corridor = StripCorridor(Pose2D(0.5, 2.0, 0.0), Pose2D(5.5, 2.0, 0.0))
+    object_free, robot_free = room([Footprint.rectangle(Pose2D(3.0, 2.9, 0.0), 4.0, 0.3),
+                                    Footprint.rectangle(Pose2D(3.4, 1.05, 0.3), 0.2, 0.2)])
+    out = search_displacement_location(CHAIR, chair, stance, 1.5, object_free=object_free, robot_free=robot_free,
+                                       corridors=[corridor], budget=BUDGET,
+                                       plan_carry=lambda a, b: [a, Pose2D((a.x + b.x) / 2, a.y, a.yaw), b])
+    assert out.ok
+    d = out.value
+    base = densify(np.array([p.as_tuple() for p in d.base_path]), 0.02, 0.36)
+    held = densify(np.array([p.as_tuple() for p in d.object_path]), 0.02, CHAIR.footprint_radius())
+    assert all(robot_free(Pose2D(*p)) for p in base) and all(object_free(Pose2D(*p)) for p in held)

@@ -5,6 +5,7 @@ posture that IK confirms with the hands on the grasp points."""
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -12,7 +13,7 @@ import pytest
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
-from envmanip_tamp.samplers.base import Budget, Failure
+from envmanip_tamp.samplers.base import Budget, Failure, Outcome
 from envmanip_tamp.samplers.standing_location import grasp_facing, search_standing_location, standing_candidates
 from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
@@ -128,3 +129,28 @@ def test_same_seed_same_stance(hrp2, reachable_area, lab):
     b = search(hrp2, reachable_area, lab, obj, preferred=0.0, seed=3)
     assert a.ok and b.ok
     assert a.value.pose == b.value.pose and a.value.posture.q == b.value.posture.q
+
+
+def test_a_stance_the_caller_does_not_confirm_is_passed_over_for_another_grasp(hrp2, reachable_area, lab):
+    scene, world, _ = lab
+    obj = scene.movable_named("blue_trash_box_7")
+    offered = []
+
+    def confirm(stance):
+        offered.append(stance)
+        return Outcome.fail(Failure.NO_PATH, "no straight reach") if len(offered) == 1 else Outcome.success(True)
+
+    out = search_standing_location(
+        hrp2, reachable_area, obj.type.grasps, obj.pose, footprint_free=lambda p: not world.footprint_collides(p),
+        collides=None, rng=np.random.default_rng(0), budget=BUDGET, preferred_heading=0.0, confirm=confirm)
+    assert out.ok and len(offered) == 2 and out.value is offered[1]
+    assert out.value.grasp.name != offered[0].grasp.name  # the unconfirmed grasp waits behind the others
+
+
+def test_an_expired_budget_gives_budget_exhausted_without_ik(hrp2, reachable_area, lab):
+    scene, world, _ = lab
+    obj = scene.movable_named("red_chair_2")
+    out = search_standing_location(
+        hrp2, reachable_area, obj.type.grasps, obj.pose, footprint_free=lambda p: not world.footprint_collides(p),
+        collides=None, rng=np.random.default_rng(0), budget=BUDGET.until(time.perf_counter() - 1.0))
+    assert out.failure is Failure.BUDGET

@@ -13,6 +13,7 @@ import math
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,7 @@ from envmanip_tamp.samplers.walking_path import (
     path_exists_proof,
     sample_walking_path,
 )
+from envmanip_tamp.samplers.walking_world import disk_reachability
 from envmanip_tamp.world.footprint import Footprint, separation
 from envmanip_tamp.world.shapes import Box, Pose2D, wrap_angle
 
@@ -467,3 +469,18 @@ def test_lab_goal_is_proven_unreachable_with_every_object_in_place(lab):
     scene, world = lab
     out = sample(world, scene.start, GoalRegion.of_goal(scene.goal))
     assert out.failure is Failure.PROVEN_NO_PATH, out.detail
+
+
+def test_a_walk_asked_after_its_deadline_fails_with_budget_exhausted_at_once():
+    out = sample(gap_world(1.0), Pose2D(1.0, 1.5), Pose2D(3.0, 1.5),
+                 budget=Budget(attempts=8, time_s=30.0).until(time.perf_counter() - 1.0))
+    assert out.failure == Failure.BUDGET and "time limit" in out.detail
+
+
+def test_disk_reachability_rules_out_only_poses_no_walk_reaches():
+    closed = gap_world(0.2)  # narrower than the robot's shorter side: no way through
+    maybe = disk_reachability(closed, Pose2D(1.0, 1.5), cache=WalkingCache())
+    assert maybe(Pose2D(1.0, 0.5, 1.0)) and not maybe(Pose2D(3.0, 1.5))
+    open_ = gap_world(0.5)  # the robot sidesteps through it
+    assert disk_reachability(open_, Pose2D(1.0, 1.5))(Pose2D(3.0, 1.5))
+    assert sample(open_, Pose2D(1.0, 1.5, 0.0), Pose2D(3.0, 1.5, 0.0)).ok

@@ -140,6 +140,24 @@ def test_a_kept_solver_gives_the_same_steps(robot):
     assert updated.x == pytest.approx(ik.solve_qp(second).x, abs=1e-6)
 
 
+def test_a_retargeted_problem_shares_its_derived_fields_and_solves_like_a_new_one(robot):
+    problem = two_hand_problem(robot)
+    moved = tuple(replace(t, position=tuple(np.asarray(t.position) + [0.0, 0.0, 0.05])) for t in problem.hands)
+    nominal = random_configuration(robot, 4)
+    again = problem.retargeted(hands=moved, nominal=nominal)
+    assert again.hands == moved and again.nominal is nominal and problem.hands != moved
+    assert again.normals is problem.normals and again.layout(True) is problem.layout(True)
+    fresh = ik.IkProblem(moved, problem.soles, problem.polygon, nominal, problem.variables, problem.legs,
+                         problem.structure)
+    seed = robot.nominal_configuration()
+    workspace = ik.QpWorkspace()
+    kept = ik.solve_ik(robot, again, seed, workspace=workspace)
+    assert kept.q == pytest.approx(ik.solve_ik(robot, fresh, seed).q, abs=1e-6)
+    assert ik.solve_ik(robot, again, seed, workspace=workspace).q == pytest.approx(kept.q, abs=1e-6)
+    with pytest.raises(ValueError):
+        problem.retargeted(hands=moved[:1])
+
+
 def test_infeasible_qp_reports_status(robot):
     qp = ik.IkQP(P=sp.csc_matrix(np.eye(1)), q=np.zeros(1),
                  A=sp.csc_matrix(np.array([[1.0], [-1.0]])), b=np.array([-1.0, -1.0]),
