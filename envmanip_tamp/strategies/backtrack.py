@@ -38,14 +38,14 @@ from __future__ import annotations
 
 import itertools
 import logging
-import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, ReleaseStep, Step, WalkStep
 from envmanip_tamp.samplers.walking_path import GoalRegion, path_exists_proof
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.refine import Refinement
+from envmanip_tamp.samplers.base import TimeLimitReached
+from envmanip_tamp.strategies.refine import TIME_LIMIT, Refinement, past
 from envmanip_tamp.strategies.streams import (
     STREAMS, TESTS, ConfValue, GraspValue, PathValue, PoseValue, StreamWorld, TrajValue, motion_valid,
 )
@@ -344,23 +344,32 @@ walks from the start, see `_eager`)."""
 def solve_backtrack(ctx: PlanningContext, cost: str, *, deadline: float) -> StrategyResult:
     """Plan with the generic search under ``cost``; stop at ``deadline`` (``perf_counter``)."""
     scene = ctx.scene
+    if past(deadline):
+        return StrategyResult("timeout", f"{TIME_LIMIT} before planning", None)
     everything = tuple(obj.name for obj in scene.movable)
-    proof = path_exists_proof(ctx.walking, scene.start, GoalRegion.of_goal(scene.goal), ignore=everything,
-                              cache=ctx.cache)
+    try:
+        proof = path_exists_proof(ctx.walking, scene.start, GoalRegion.of_goal(scene.goal), ignore=everything,
+                                  cache=ctx.cache, deadline=deadline)
+    except TimeLimitReached as stop:
+        return StrategyResult("timeout", f"{TIME_LIMIT} {str(stop).removeprefix(TIME_LIMIT).strip()}", None)
     if proof.no_path:
         return StrategyResult("unsolvable", f"disconnected: even with every movable object removed, {proof.detail}",
                               None)
     if ctx.domain is None:
         raise ValueError("the backtrack strategy needs the planning context's domain (ctx.domain)")
     criterion = _SearchCost(cost_criterion(cost))
-    graph = build_task_graph(scene, deadline=deadline)
-    with ctx.collision.saved():
-        return _search(ctx, ctx.domain, criterion, deadline, graph)
+    try:
+        graph = build_task_graph(scene, deadline=deadline)
+        with ctx.collision.saved():
+            return _search(ctx, ctx.domain, criterion, deadline, graph)
+    except TimeLimitReached as stop:
+        return StrategyResult("timeout", f"{TIME_LIMIT} {str(stop).removeprefix(TIME_LIMIT).strip()}", None)
 
 
-def _initial_knowledge(ctx: PlanningContext, domain: m.Domain) -> Knowledge:
+def _initial_knowledge(ctx: PlanningContext, domain: m.Domain, deadline: float | None = None) -> Knowledge:
     scene = ctx.scene
-    k = Knowledge(domain, StreamWorld(ctx), derive_roles(domain), movables=frozenset(o.name for o in scene.movable))
+    k = Knowledge(domain, StreamWorld(ctx, deadline), derive_roles(domain),
+                  movables=frozenset(o.name for o in scene.movable))
     k.values[START], k.types[START] = ConfValue(scene.start), "conf"
     k.values[GOAL], k.types[GOAL] = ConfValue(scene.goal.pose(scene.start.yaw), goal=True), "conf"
     k.sources.add(START)
@@ -383,14 +392,14 @@ def _initial_knowledge(ctx: PlanningContext, domain: m.Domain) -> Knowledge:
 
 def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
             graph: TaskGraph | None = None) -> StrategyResult:
-    k = _initial_knowledge(ctx, domain)
+    k = _initial_knowledge(ctx, domain, deadline)
     k.graph = graph
     initial = {obj.name: obj.pose for obj in ctx.scene.movable}
     level = 1
     _eager(k, initial, level, deadline)
     for round_ in range(MAX_ROUNDS):
-        if time.perf_counter() > deadline:
-            return StrategyResult("timeout", f"time limit reached after {round_} skeleton(s), level {level}", None)
+        if past(deadline):
+            return StrategyResult("timeout", f"{TIME_LIMIT} after {round_} skeleton(s), level {level}", None)
         layer = _optimistic(k, level)
         problem = Problem(domain, {**k.types, **layer.objects}, frozenset(k.init | k.facts | layer.facts),
                           {**k.numeric, **layer.numeric}, m.Atom("robot-at", (GOAL,)), source="<backtrack>")
@@ -412,6 +421,8 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
             _accept(k, bound, contexts)
         except _BindingFailed as why:
             log.info("binding failed: %s", why)
+            if past(deadline):
+                return StrategyResult("timeout", f"{TIME_LIMIT} while binding a skeleton ({why})", None)
             continue
         return StrategyResult("solved", None, _refinement(k, bound))
     return StrategyResult("timeout", f"gave up after {MAX_ROUNDS} skeletons", None)
@@ -425,7 +436,7 @@ def _eager(k: Knowledge, context: dict, level: int, deadline: float) -> None:
         if decl.name not in EAGER or decl.kind != "sampler":
             continue
         for obj in k.world.ctx.scene.movable:
-            if time.perf_counter() > deadline:
+            if past(deadline):
                 return
             grasps = sorted(f[2] for f in k.facts if f[0] == "grasp-of" and f[1] == obj.name)
             pose = k.initial_pose[obj.name]
@@ -437,7 +448,7 @@ def _eager(k: Knowledge, context: dict, level: int, deadline: float) -> None:
         if decl.name not in k.roles.connectors:
             continue
         for target in sorted(k.targets):
-            if time.perf_counter() > deadline:
+            if past(deadline):
                 return
             inst = Instance(decl, (START, target))
             if k.offered(inst.key, level):
@@ -636,8 +647,8 @@ class _Binder:
             return name
         if name in self.mapping:
             return self.mapping[name]
-        if time.perf_counter() > self.deadline:
-            raise _BindingFailed("time limit")
+        if past(self.deadline):
+            raise _BindingFailed(TIME_LIMIT)
         inst, _ = self.layer.producer[name]
         real = Instance(inst.sampler, tuple(self.resolve(n) for n in inst.inputs))
         if not self.k.offered(real.key, self.level):

@@ -18,33 +18,35 @@ around) is checked here against the context, and checked again when a plan is ac
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from envmanip_tamp.samplers.base import Failure, Outcome
 from envmanip_tamp.samplers.corridor import Corridor
 from envmanip_tamp.samplers.displacement_location import search_displacement_location
-from envmanip_tamp.samplers.motion_phases import reach_motion, release_motion
 from envmanip_tamp.samplers.standing_location import Stance, search_standing_location
 from envmanip_tamp.samplers.walking_path import GoalRegion, WalkingPath
 from envmanip_tamp.samplers.whole_body_motion import PostureSequence
-from envmanip_tamp.strategies.context import PlanningContext, move_configuration
+from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.refine import (
-    DISPLACEMENT_BUDGET, MOTION_BUDGET, MOTION_SETTINGS, PRE_GRASP_DISTANCES, STANCE_BUDGET,
-    _heading_towards, _moved_targets, _near, _plan_carry, _walk, compose_pose,
+    DISPLACEMENT_BUDGET, HEADING_SLACK, MOTION_BUDGET, STANCE_BUDGET, STRAIGHT_MOTION_BUDGET,
+    STRAIGHT_STANCE_BUDGET, _heading_towards, _near, _plan_carry, _reach, _release_at, _starting_with, _walk,
 )
 from envmanip_tamp.world.footprint import Footprint, overlaps
 from envmanip_tamp.world.object_types import GraspSpec
 from envmanip_tamp.world.shapes import Pose2D
 
-PLANNED_CARRIES = 4
+PLANNED_CARRIES = 10
 """Candidates of a first displacement call whose blocked straight carry is planned around
 (each plan may take thousands of checks); each retry plans for this many more."""
 
-FIRST_REACH_CHECKS = 1000
-"""Posture checks of a first reach motion from a stance (a few ms each): past them another
-stance is tried first; a retry gets the task graph's full budget."""
+DISPLACEMENT_MODES = ((True, "full"), (True, None), (False, "lane"), (False, None))
+"""Per call of a displacement instance: whether the other objects count as obstacles, and
+which corridor of the walk to the goal the object keeps off: the robot's whole footprint
+(``full``), a lane as wide as the robot is deep (``lane``: it may pass sideways), or none."""
+PRE_GRASP_FIRST = 0.08
+"""The pre-grasp back-off (m) a release tries first when the reach's is not known."""
 
 Context = Mapping[str, Pose2D]
 """Where each movable object stands in the state a stream is evaluated in."""
@@ -114,12 +116,16 @@ class StreamWorld:
         ctx: the run's planning context (its collision world is posed per call).
         preview: per object, a walking path from its stance region to the goal with every
             movable removed, whose corridor a displacement keeps free (paper VII-A).
+        deadline: the run's (``time.perf_counter()``, s) or None: every sampler stops there.
         releases: the release motions found while checking displacement candidates.
+        reaches: the straight reach motions that confirmed stances, and their back-offs.
         produced: per stream instance, the outputs it made so far (for diverse retries).
     """
 
     ctx: PlanningContext
+    deadline: float | None = None
     releases: dict[tuple[str, Pose2D], PostureSequence] = field(default_factory=dict)
+    reaches: dict[tuple[str, Pose2D], tuple[PostureSequence, float]] = field(default_factory=dict)
     held: dict[tuple[str, Pose2D], np.ndarray] = field(default_factory=dict)
     produced: dict[tuple, list] = field(default_factory=dict)
     _goal_walks: dict[tuple, WalkingPath | None] = field(default_factory=dict)
@@ -141,7 +147,8 @@ class StreamWorld:
                                  if n not in ignore))
             key = (start.as_tuple(), ignore, poses)
             if key not in self._goal_walks:
-                out = _walk(self.ctx, start, GoalRegion.of_goal(self.ctx.scene.goal), ignore=ignore)
+                out = _walk(self.ctx, start, GoalRegion.of_goal(self.ctx.scene.goal), ignore=ignore,
+                            deadline=self.deadline)
                 self._goal_walks[key] = out.value if out.ok else None
             if self._goal_walks[key] is not None:
                 return self._goal_walks[key]
@@ -163,12 +170,12 @@ def walking_path(world: StreamWorld, inputs: Sequence[object], context: Context,
     world.posed(context)
     goal = GoalRegion.of_goal(ctx.scene.goal) if q2.goal else q2.pose
     exact = None if q2.goal else q2.pose
-    out = _walk(ctx, q1.pose, goal, exact=exact)
+    out = _walk(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)
     if not out.ok and out.failure == Failure.NO_PATH and attempt > 0:
-        out = _walk(ctx, q1.pose, goal, exact=exact)  # not proven impossible: once more
+        out = _walk(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)  # not proven impossible: again
     if out.ok:
         return Outcome.success((_path_value(out.value, ctx.scene.robot.footprint, context),))
-    out = _walk(ctx, q1.pose, goal, exact=exact, ignore=tuple(context))
+    out = _walk(ctx, q1.pose, goal, exact=exact, ignore=tuple(context), deadline=world.deadline)
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)
     return Outcome.success((_path_value(out.value, ctx.scene.robot.footprint),))
@@ -181,7 +188,9 @@ def standing_location(world: StreamWorld, inputs: Sequence[object], context: Con
     ``g`` of ``o`` at ``p``, clear of the objects around, heading closest to the walk to
     the goal; a retry avoids the stances found before. With ``alternatives`` (other grasps
     of ``o``), the search picks the best of them all: the stance says which
-    (``q.stance.grasp``)."""
+    (``q.stance.grasp``). As in the task graph's refinement, each stance is confirmed by a
+    straight reach motion (kept for ``whole-body-reach``); if none reaches straight, a
+    stance confirmed by IK alone is returned and the reach is planned."""
     obj, pose, grasp = inputs
     specs = (grasp.spec, *(g.spec for g in alternatives))
     ctx = world.ctx
@@ -189,11 +198,23 @@ def standing_location(world: StreamWorld, inputs: Sequence[object], context: Con
     before = [out[0].pose for out in previous]
     walk = world.goal_walk(ctx.scene.start)
     heading = _heading_towards(walk, pose.pose) if walk is not None else None
-    out = ctx.stats.call(
-        "standing-location", search_standing_location, ctx.robot, ctx.area, specs, pose.pose,
-        footprint_free=lambda p: (not ctx.collision.footprint_collides(p) and not any(_near(p, b) for b in before)),
-        collides=lambda q: ctx.posture_collisions(q, obj),
-        rng=ctx.rng, budget=STANCE_BUDGET, preferred_heading=heading)
+
+    def reach_straight(s: Stance) -> Outcome:
+        reach = _reach(ctx, obj, s, STRAIGHT_MOTION_BUDGET, world.deadline)
+        if reach.ok:
+            world.reaches[(obj, s.pose)] = reach.value
+        return reach
+
+    def search(budget, confirm) -> Outcome:
+        return ctx.stats.call(
+            "standing-location", search_standing_location, ctx.robot, ctx.area, specs, pose.pose,
+            footprint_free=lambda p: (not ctx.collision.footprint_collides(p) and not any(_near(p, b) for b in before)),
+            collides=lambda q: ctx.posture_collisions(q, obj), rng=ctx.rng, budget=budget.until(world.deadline),
+            preferred_heading=heading, confirm=confirm, heading_slack=HEADING_SLACK)
+
+    out = search(STRAIGHT_STANCE_BUDGET, reach_straight)
+    if not out.ok:
+        out = search(STANCE_BUDGET, None)
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)
     return Outcome.success((ConfValue(out.value.pose, out.value),))
@@ -202,26 +223,25 @@ def standing_location(world: StreamWorld, inputs: Sequence[object], context: Con
 def whole_body_reach(world: StreamWorld, inputs: Sequence[object], context: Context, *,
                      attempt: int) -> Outcome[tuple]:
     """``whole-body-reach (o p g q) -> (tr)`` (paper VII-B): a balanced, collision-free
-    motion from the nominal posture at ``q`` to the grasp, trying shorter pre-grasp
-    back-offs in turn; one planner run each on a first call (another stance is cheaper
-    than a long search from a bad one), more on retries."""
+    motion from the nominal posture at ``q`` to the grasp: the straight one that confirmed
+    the stance, else a planned one (shorter pre-grasp back-offs in turn; one planner run
+    each on a first call, more on retries)."""
     obj, pose, grasp, conf = inputs
     ctx = world.ctx
     s = conf.stance
     if s is None:
         return Outcome.fail(Failure.NO_CANDIDATE, "the configuration was not made by a standing location search")
-    world.posed({**context, obj: pose.pose})
-    out: Outcome = Outcome.fail(Failure.NO_CANDIDATE, "no back-off tried")
-    budget = replace(MOTION_BUDGET, attempts=min(MOTION_BUDGET.attempts, 1 + attempt))
-    settings = MOTION_SETTINGS if attempt else replace(MOTION_SETTINGS, max_checks=FIRST_REACH_CHECKS)
-    for back_off in PRE_GRASP_DISTANCES:
-        out = ctx.stats.call("whole-body-reach", reach_motion, ctx.robot, s.pose, s.posture, s.targets,
-                             valid=lambda q: not ctx.posture_collisions(q, obj), rng=ctx.rng,
-                             budget=budget, pre_grasp_distance=back_off, settings=settings)
-        if out.ok:
-            world.held[(obj, s.pose)] = np.array(out.value.q[-1])
-            return Outcome.success((TrajValue(out.value, s.pose, obj),))
-    return Outcome.fail(out.failure, out.detail)
+    found = world.reaches.get((obj, s.pose))
+    if found is None or attempt > 0:
+        world.posed({**context, obj: pose.pose})
+        budget = MOTION_BUDGET.with_attempts(min(MOTION_BUDGET.attempts, 1 + attempt))
+        out = _reach(ctx, obj, s, budget, world.deadline)
+        if not out.ok:
+            return Outcome.fail(out.failure, out.detail)
+        found = world.reaches[(obj, s.pose)] = out.value
+    motion, _ = found
+    world.held[(obj, s.pose)] = np.array(motion.q[-1])
+    return Outcome.success((TrajValue(motion, s.pose, obj),))
 
 
 def displacing_location(world: StreamWorld, inputs: Sequence[object], context: Context, *,
@@ -234,11 +254,12 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
     the plan from now on removed, and off ``keep_free`` (the later walks of the plan),
     with the carrying motion and the release checked.
 
-    The first call keeps the object clear of the other objects where the context puts
-    them and off the robot's full corridor to the goal; a retry (``attempt`` > 0) places
-    it against fixed geometry only and off a lane of the corridor as wide as the robot is
-    deep, leaving the symbolic layer to move what is in the way first (non-monotone
-    problems) and to reject a place that blocks a later walk."""
+    Calls differ by ``attempt`` (`DISPLACEMENT_MODES`): the first keeps the object clear of
+    the other objects where the context puts them and off the robot's whole corridor to the
+    goal (the paper's rule); later ones drop that corridor (it is only a guess at the walks
+    to come: the symbolic layer rejects a place that blocks a later walk), then place the
+    object against fixed geometry only, leaving the symbolic layer to move what is in the
+    way first (non-monotone problems)."""
     obj, pose, grasp, conf = inputs
     ctx = world.ctx
     s = conf.stance
@@ -246,34 +267,24 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
     if grasp_q is None:
         return Outcome.fail(Failure.NO_CANDIDATE, "no reach motion known for this stance")
     movable = ctx.scene.movable_named(obj)
-    others = tuple(n for n in context if n != obj) if attempt > 0 else ()
+    against_others, lane = DISPLACEMENT_MODES[min(attempt, len(DISPLACEMENT_MODES) - 1)]
+    others = () if against_others else tuple(n for n in context if n != obj)
     world.posed({**context, obj: pose.pose})
-    walk = world.goal_walk(walked_from or conf.pose, moved)
     corridors = list(keep_free)
-    if walk is not None:
+    if lane is not None:
+        walk = world.goal_walk(walked_from or conf.pose, moved)
         length, width = ctx.scene.robot.footprint
-        # a retry keeps only a lane as wide as the robot is deep (it may pass sideways)
-        corridors.append(Corridor.along(walk, (length, width) if attempt == 0 else (length, length)))
+        if walk is not None:
+            corridors.append(Corridor.along(walk, (length, width) if lane == "full" else (length, length)))
     before = [out[0].pose for out in previous]
     releases: dict[Pose2D, PostureSequence] = {}
+    back_offs = _starting_with(world.reaches.get((obj, conf.pose), (None, PRE_GRASP_FIRST))[1])
 
     def can_release(at: Pose2D) -> bool:
-        held = move_configuration(grasp_q, conf.pose, at)
-        if ctx.posture_collisions(held, obj):
-            return False
-        placed = compose_pose(pose.pose, conf.pose, at)
-        moved = _moved_targets(s.targets, pose.pose, placed)
-        with ctx.collision.saved():
-            ctx.collision.set_object_pose(obj, placed)
-            for back_off in PRE_GRASP_DISTANCES:
-                out = ctx.stats.call(
-                    "whole-body-release", release_motion, ctx.robot, at, held, moved,
-                    valid=lambda q: not ctx.posture_collisions(q, obj), rng=ctx.rng, budget=MOTION_BUDGET,
-                    pre_grasp_distance=back_off, settings=MOTION_SETTINGS)
-                if out.ok:
-                    releases[at] = out.value
-                    return True
-        return False
+        release = _release_at(ctx, obj, grasp_q, conf.pose, s.targets, pose.pose, at, world.deadline, back_offs)
+        if release is not None:
+            releases[at] = release
+        return release is not None
 
     with ctx.collision.without(others):
         out = ctx.stats.call(
@@ -282,8 +293,8 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
             object_free=lambda p: (not ctx.collision.object_footprint_collides(obj, p)
                                    and not any(p.distance_to(b) < 0.1 for b in before)),
             robot_free=lambda p: not ctx.collision.footprint_collides(p, ignore=(obj,)),
-            corridors=corridors, budget=DISPLACEMENT_BUDGET, release_free=can_release,
-            plan_carry=lambda a, b: _plan_carry(ctx, obj, pose.pose, conf.pose, a, b),
+            corridors=corridors, budget=DISPLACEMENT_BUDGET.until(world.deadline), release_free=can_release,
+            plan_carry=lambda a, b: _plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline),
             planned_carries=PLANNED_CARRIES * (1 + attempt))
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)
