@@ -71,6 +71,9 @@ the search first."""
 CALLS_PER_LEVEL = {"standing-location": 3}
 """Calls per level of the samplers cheap enough to retry more often than once a level
 (another stance when the reach from one fails)."""
+PER_OBJECT_ATTEMPTS = ("displacing-location",)
+"""Samplers whose retries count per object and pose rather than per instance (a new stance
+makes a new instance; the place search should still try its next mode)."""
 MAX_ROUNDS = 400
 """Skeletons searched at most (a safety net: each round spends at least one sampler call)."""
 MAX_EXPANSIONS = 50_000
@@ -175,6 +178,10 @@ class Knowledge:
         key = instance.key
         attempt = self.calls.get(key, 0)
         self.calls[key] = attempt + 1
+        if instance.sampler.name in PER_OBJECT_ATTEMPTS:
+            # retries escalate per object and pose, whichever stance they start from
+            attempt = sum(n for (name, inputs), n in self.calls.items()
+                          if name == key[0] and inputs[:2] == key[1][:2]) - 1
         stream = STREAMS[instance.sampler.name]
         values = [self.values[n] for n in instance.inputs]
         previous = self.outputs.setdefault(key, [])
@@ -695,6 +702,8 @@ class _Binder:
                 value = self.k.values.get(self.mapping.get(arg, arg))
                 if isinstance(value, PathValue):
                     out.append(value.sweep)
+                    if value.object_sweep is not None:
+                        out.append(value.object_sweep)
         return out
 
 

@@ -90,6 +90,7 @@ class PathValue:
     object_path: tuple[Pose2D, ...] = ()
     object_footprints: tuple[Footprint, ...] = ()
     free_of: frozenset[tuple[str, Pose2D]] = frozenset()
+    object_sweep: Corridor | None = None
 
     def collides(self, footprint: Footprint) -> bool:
         """Whether an object standing on ``footprint`` is on the floor this path sweeps."""
@@ -304,8 +305,11 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
     length = sum(d.base_path[i].distance_to(d.base_path[i + 1]) for i in range(len(d.base_path) - 1))
     sweep = Corridor.along(np.array(base), ctx.scene.robot.footprint)
     free_of = frozenset((n, p) for n, p in context.items() if n != obj and n not in others)
+    shape = movable.type.shape
+    extent = (shape.size[0], shape.size[1]) if hasattr(shape, "size") else (2 * shape.radius, 2 * shape.radius)
+    object_sweep = Corridor.along(np.array([p.as_tuple() for p in d.object_path]), extent)
     carry = PathValue(base, length, sweep, obj, d.object_path,
-                      tuple(Footprint.of_shape(movable.type.shape, p) for p in d.object_path), free_of)
+                      tuple(Footprint.of_shape(movable.type.shape, p) for p in d.object_path), free_of, object_sweep)
     held = PostureSequence.of([grasp_q], "held")
     return Outcome.success((PoseValue(obj, d.to_pose), ConfValue(d.release_stance), carry,
                             TrajValue(held, conf.pose, obj)))
