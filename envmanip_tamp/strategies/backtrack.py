@@ -603,6 +603,8 @@ def _input_bindings(domain: m.Domain, decl: m.SamplerDecl, types: dict[str, str]
         if obj is not None and decl.inputs[i].type in ("pose", "grasp"):
             mine = set(owned.get(obj, ()))
             pool = [n for n in pool if n in mine]
+        elif decl.name == "whole-body-release" and decl.inputs[i].type == "conf" and len(prefix) > 1:
+            pool = [n for n in pool if made_by.get(n) is not None and made_by.get(n) == made_by.get(prefix[1])]
         for name in pool:
             yield from extend((*prefix, name))
 
