@@ -1,8 +1,9 @@
-"""End-to-end planning on paper_lab with the task-graph strategy, and the task graph alone.
+"""End-to-end planning on paper_lab with each strategy, and the task graph alone.
 
 Run with ``pytest -p no:cacheprovider --benchmark-enable benchmarks/test_bench_solve.py``.
 ``extra_info`` carries the plan's measures and the sampler calls. Targets (issue 4): the
-task graph on paper_lab end to end <= 2 s, the graph search alone <= 50 ms.
+task graph on paper_lab end to end <= 2 s, the graph search alone <= 50 ms, backtrack
+within 5x of the task graph.
 """
 
 from __future__ import annotations
@@ -20,10 +21,11 @@ def lab():
     return load_inputs(DOMAIN, SCENES / "paper_lab.yaml")
 
 
+@pytest.mark.parametrize("strategy", ["task-graph", "backtrack"])
 @pytest.mark.parametrize("cost", ["distance", "workload"])
-def test_bench_task_graph_solve_paper_lab(benchmark, lab, cost):
+def test_bench_solve_paper_lab(benchmark, lab, cost, strategy):
     plan = benchmark.pedantic(
-        lambda: solve(lab, strategy="task-graph", cost=cost, seed=0, time_limit_s=120), rounds=3, iterations=1)
+        lambda: solve(lab, strategy=strategy, cost=cost, seed=0, time_limit_s=120), rounds=3, iterations=1)
     assert plan.status == "solved"
     benchmark.extra_info.update({"displaced": list(plan.displaced), "walk_distance_m": plan.metrics.walk_distance,
                                  "workload": plan.metrics.workload, "sampler_calls": dict(plan.metrics.sampler_calls)})

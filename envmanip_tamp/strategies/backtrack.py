@@ -343,6 +343,10 @@ class _SearchCost:
         return self.criterion.zero
 
 
+EAGER_AT_START = False
+"""Whether the cheap samplers are called for every object before the first search (real
+positions for the first skeletons) or only as skeletons need them (the task graph's
+walking distances already order the first skeletons well)."""
 EAGER = ("standing-location",)
 """Samplers cheap enough to call at once for every instance with real inputs (besides the
 walks from the start, see `_eager`)."""
@@ -403,7 +407,8 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
     k.graph = graph
     initial = {obj.name: obj.pose for obj in ctx.scene.movable}
     level = 1
-    _eager(k, initial, level, deadline)
+    if EAGER_AT_START:
+        _eager(k, initial, level, deadline)
     for round_ in range(MAX_ROUNDS):
         if past(deadline):
             return StrategyResult("timeout", f"{TIME_LIMIT} after {round_} skeleton(s), level {level}", None)
