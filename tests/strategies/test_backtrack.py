@@ -8,18 +8,15 @@ import subprocess
 import sys
 
 import pytest
-import yaml
-
 from envmanip_tamp.plan.io import read_plan
-from envmanip_tamp.plan.validate import validate_plan
 from envmanip_tamp.strategies.backtrack import GOAL, START, Instance, _initial_knowledge, _optimistic, derive_roles
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import STRATEGIES
 from envmanip_tamp.symbolic import parse_domain
 from envmanip_tamp.world.inputs import load_inputs
-from tests.conftest import DOMAIN, REPO, SCENES
+from tests.conftest import DOMAIN, SCENES
+from tests.strategies.expectations import CATALOGUE, assert_catalogued_answer
 
-CATALOGUE = {e["scene"]: e for e in yaml.safe_load((REPO / "tests" / "catalogue.yaml").read_text())["scenes"]}
 
 
 def test_backtrack_is_registered_beside_the_task_graph():
@@ -96,16 +93,8 @@ CASES = [
 @pytest.mark.parametrize("scene,cost", CASES, ids=[f"{s[:-5]}-{c}" for s, c in CASES])
 def test_backtrack_gives_the_catalogued_answer(scene, cost, tmp_path):
     inputs, plan, _ = run_cli(scene, cost, tmp_path)
-    entry = CATALOGUE[scene]
-    assert entry["strategies"]["backtrack"] == "solved"
-    assert plan.status == "solved", plan.reason
-    expected = entry["expected"][cost]
-    assert set(plan.displaced) == set(expected["displaced_set"])
-    if "displaced_order" in expected:
-        assert list(plan.displaced) == expected["displaced_order"]
-    if "max_displacements" in expected:
-        assert len(plan.displaced) <= expected["max_displacements"]
-    assert validate_plan(plan, inputs.scene) is None
+    assert CATALOGUE[scene]["strategies"]["backtrack"] == "solved"
+    assert_catalogued_answer(plan, inputs, scene, cost)
 
 
 def test_unsolvable_scene_is_proven_so_by_backtrack_too(tmp_path):

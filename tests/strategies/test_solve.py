@@ -9,17 +9,13 @@ import sys
 import time
 
 import pytest
-import yaml
 
 from envmanip_tamp.plan.io import read_plan
-from envmanip_tamp.plan.validate import validate_plan
 from envmanip_tamp.planner import solve
 from envmanip_tamp.world.inputs import load_inputs
-from envmanip_tamp.world.footprint import Footprint, overlaps
-from envmanip_tamp.world.shapes import Pose2D
-from tests.conftest import DOMAIN, REPO, SCENES
+from tests.conftest import DOMAIN, SCENES
+from tests.strategies.expectations import assert_catalogued_answer
 
-CATALOGUE = {e["scene"]: e for e in yaml.safe_load((REPO / "tests" / "catalogue.yaml").read_text())["scenes"]}
 CASES = [
     ("paper_lab.yaml", "distance"),
     ("paper_lab.yaml", "workload"),
@@ -48,25 +44,8 @@ def run_cli(scene: str, cost: str, tmp_path, seed: int = 0):
 
 @pytest.mark.parametrize("scene,cost", CASES, ids=[f"{s[:-5]}-{c}" for s, c in CASES])
 def test_task_graph_gives_the_catalogued_answer(scene, cost, tmp_path):
-    inputs, plan = run_cli(scene, cost, tmp_path)
-    entry = CATALOGUE[scene]
-    assert plan.status == "solved", plan.reason
-    expected = entry["expected"][cost]
-    assert set(plan.displaced) == set(expected["displaced_set"])
-    if "displaced_order" in expected:
-        assert list(plan.displaced) == expected["displaced_order"]
-    if "max_displacements" in expected:
-        assert len(plan.displaced) <= expected["max_displacements"]
-    reread = plan  # as written to and read from its JSON file
-    assert validate_plan(reread, inputs.scene) is None
-    for name, boxes in entry.get("forbidden_final", {}).items():
-        final = reread.final_object_poses().get(name)
-        if final is None:
-            continue
-        footprint = inputs.scene.movable_named(name).footprint(Pose2D(*final))
-        for xmin, ymin, xmax, ymax in boxes:
-            box = Footprint.rectangle(Pose2D((xmin + xmax) / 2, (ymin + ymax) / 2, 0.0), xmax - xmin, ymax - ymin)
-            assert not overlaps(footprint, box), (name, final)
+    inputs, plan = run_cli(scene, cost, tmp_path)  # as written to and read from its JSON file
+    assert_catalogued_answer(plan, inputs, scene, cost)
 
 
 def test_unsolvable_scene_is_proven_so_at_once():

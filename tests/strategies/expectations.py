@@ -1,0 +1,36 @@
+"""The catalogue's expectations (tests/catalogue.yaml) as one check, shared by the
+end-to-end solve tests of every strategy."""
+
+from __future__ import annotations
+
+import yaml
+
+from envmanip_tamp.plan.validate import validate_plan
+from envmanip_tamp.world.footprint import Footprint, overlaps
+from envmanip_tamp.world.shapes import Pose2D
+from tests.conftest import REPO
+
+CATALOGUE = {e["scene"]: e for e in yaml.safe_load((REPO / "tests" / "catalogue.yaml").read_text())["scenes"]}
+
+
+def assert_catalogued_answer(plan, inputs, scene: str, cost: str) -> None:
+    """``plan`` (as read back from its JSON) is solved, displaces what the catalogue expects
+    under ``cost`` (set, order, count), leaves no object on a forbidden place, and passes
+    validation."""
+    entry = CATALOGUE[scene]
+    assert plan.status == "solved", plan.reason
+    expected = entry["expected"][cost]
+    assert set(plan.displaced) == set(expected["displaced_set"])
+    if "displaced_order" in expected:
+        assert list(plan.displaced) == expected["displaced_order"]
+    if "max_displacements" in expected:
+        assert len(plan.displaced) <= expected["max_displacements"]
+    assert validate_plan(plan, inputs.scene) is None
+    for name, boxes in entry.get("forbidden_final", {}).items():
+        final = plan.final_object_poses().get(name)
+        if final is None:
+            continue
+        footprint = inputs.scene.movable_named(name).footprint(Pose2D(*final))
+        for xmin, ymin, xmax, ymax in boxes:
+            box = Footprint.rectangle(Pose2D((xmin + xmax) / 2, (ymin + ymax) / 2, 0.0), xmax - xmin, ymax - ymin)
+            assert not overlaps(footprint, box), (name, final)
