@@ -50,11 +50,23 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
     scene = inputs.scene
     ctx = PlanningContext.build(scene, seed=seed, progress=progress)
     ctx.domain = inputs.domain
+    common = dict(scene=scene.name, domain=inputs.domain.name, strategy=strategy, cost=cost, seed=seed,
+                  joint_names=tuple(ctx.robot.joint_names))
+    passed: list[object] = []
+
+    def check_plan(refinement) -> object | None:
+        """The first violation of the plan a refinement makes, or None (remembered)."""
+        candidate = Plan(status="solved", displaced=refinement.displaced, steps=refinement.steps,
+                         metrics=Metrics(), **common)
+        violation = validate_plan(candidate, scene, robot=ctx.robot)
+        if violation is None:
+            passed.append(refinement)
+        return violation
+
+    ctx.check_plan = check_plan
     try:
         result = search(ctx, cost, deadline=deadline)
         elapsed = time.perf_counter() - started
-        common = dict(scene=scene.name, domain=inputs.domain.name, strategy=strategy, cost=cost, seed=seed,
-                      joint_names=tuple(ctx.robot.joint_names))
         if result.status != "solved":
             return Plan(status=result.status, reason=result.reason,
                         metrics=Metrics(planning_time_s=elapsed, sampler_calls=ctx.stats.calls(),
@@ -69,9 +81,11 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
                                     sampler_successes={n: c.successes
                                                        for n, c in ctx.stats.counters.items()}),
                     **common)
+        # the final gate: a refinement the strategy had validated (the same object) passed it
+        violation = None if any(r is result.refinement for r in passed) else validate_plan(plan, scene,
+                                                                                             robot=ctx.robot)
     finally:
         ctx.close()
-    violation = validate_plan(plan, scene, robot=ctx.robot)
     if violation is not None:
         raise InvalidPlanError(f"the {strategy} strategy made a plan that fails validation: {violation}")
     return plan

@@ -431,12 +431,14 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
             if optimistic:
                 continue  # bound: search again, the real plan competes with the other skeletons
             _accept(k, bound, contexts)
+            refinement = _refinement(k, bound)
+            _validated(ctx, k, bound, refinement)
         except _BindingFailed as why:
             log.info("binding failed: %s", why)
             if past(deadline):
                 return StrategyResult("timeout", f"{TIME_LIMIT} while binding a skeleton ({why})", None)
             continue
-        return StrategyResult("solved", None, _refinement(k, bound))
+        return StrategyResult("solved", None, refinement)
     return StrategyResult("timeout", f"gave up after {MAX_ROUNDS} skeletons", None)
 
 
@@ -780,6 +782,22 @@ def _accept(k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]], contexts
             if isinstance(value, TrajValue) and not motion_valid(k.world, value, context):
                 k.facts = {f for f in k.facts if arg not in f[1:]}
                 raise _BindingFailed(f"the motion {arg} of ({name} ...) collides where the objects stand then")
+
+
+def _validated(ctx: PlanningContext, k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]],
+               refinement: Refinement) -> None:
+    """Validate the plan as `envmanip validate` would (``ctx.check_plan``); on a violation the
+    values of the step at fault lose their facts and the plan is rejected."""
+    if ctx.check_plan is None:
+        return
+    violation = ctx.check_plan(refinement)
+    if violation is None:
+        return
+    step = getattr(violation, "step", None)
+    if step is not None and 0 <= step < len(bound):
+        faulty = {a for a in bound[step][1] if isinstance(k.values.get(a), (PathValue, TrajValue))}
+        k.facts = {f for f in k.facts if not faulty & set(f[1:])}
+    raise _BindingFailed(f"the plan fails validation: {violation}")
 
 
 def _refinement(k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]]) -> Refinement:

@@ -4,6 +4,7 @@ random generator and sampler statistics, passed explicitly to the strategies."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,6 +34,9 @@ class PlanningContext:
         area: the robot's reachable area.
         rng: the run's random generator; stats: the run's sampler statistics.
         domain: the symbolic domain the run plans with (the generic strategy's actions).
+        check_plan: validates a refinement as `envmanip validate` would (the first
+            violation, or None); a strategy that gets a violation tries something else
+            rather than report a plan the planner would reject.
     """
 
     scene: Scene
@@ -45,6 +49,7 @@ class PlanningContext:
     rng: np.random.Generator
     stats: SamplerStats = field(default_factory=SamplerStats)
     domain: Domain | None = None
+    check_plan: Callable[[object], object | None] | None = None
 
     @classmethod
     def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None,
