@@ -97,13 +97,20 @@ def rasterise(
     spec: GridSpec,
     inflate: float = 0.0,
     bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
+    cells: tuple[int, int, int, int] | None = None,
 ) -> np.ndarray:
     """A boolean (nx, ny) floor raster: cells whose centre lies within ``inflate`` (m,
     may be negative) of a footprint, or, with ``bounds`` ``(lower, upper)``, within
-    ``inflate`` of the floor outside that rectangle (strictly outside for ``inflate`` <= 0)."""
+    ``inflate`` of the floor outside that rectangle (strictly outside for ``inflate`` <= 0).
+
+    ``cells`` ``(i0, i1, j0, j1)`` rasterises only the cells ``i0 <= ix < i1``, ``j0 <= iy < j1``
+    of ``spec`` (the range may reach beyond the grid; those cells are computed alike): the
+    result is that slice of the whole raster, of shape ``(i1 - i0, j1 - j0)``."""
     nx, ny = spec.shape
-    xs, ys = spec.cell_centres()
-    raster = np.zeros((nx, ny), dtype=bool)
+    i_lo, i_hi, j_lo, j_hi = cells if cells is not None else (0, nx, 0, ny)
+    xs = spec.lower[0] + (np.arange(i_lo, i_hi) + 0.5) * spec.resolution
+    ys = spec.lower[1] + (np.arange(j_lo, j_hi) + 0.5) * spec.resolution
+    raster = np.zeros((i_hi - i_lo, j_hi - j_lo), dtype=bool)
     if bounds is not None:
         (bx0, by0), (bx1, by1) = bounds
         d = max(inflate, 0.0)
@@ -113,16 +120,16 @@ def rasterise(
     margin = max(inflate, 0.0) + spec.resolution
     for fp in footprints:
         xmin, ymin, xmax, ymax = fp.bounds()
-        i0 = max(int((xmin - margin - spec.lower[0]) / spec.resolution), 0)
-        i1 = min(int((xmax + margin - spec.lower[0]) / spec.resolution) + 1, nx)
-        j0 = max(int((ymin - margin - spec.lower[1]) / spec.resolution), 0)
-        j1 = min(int((ymax + margin - spec.lower[1]) / spec.resolution) + 1, ny)
+        i0 = max(math.floor((xmin - margin - spec.lower[0]) / spec.resolution), i_lo)
+        i1 = min(math.floor((xmax + margin - spec.lower[0]) / spec.resolution) + 1, i_hi)
+        j0 = max(math.floor((ymin - margin - spec.lower[1]) / spec.resolution), j_lo)
+        j1 = min(math.floor((ymax + margin - spec.lower[1]) / spec.resolution) + 1, j_hi)
         if i0 >= i1 or j0 >= j1:
             continue
-        gx, gy = np.meshgrid(xs[i0:i1], ys[j0:j1], indexing="ij")
+        gx, gy = np.meshgrid(xs[i0 - i_lo:i1 - i_lo], ys[j0 - j_lo:j1 - j_lo], indexing="ij")
         pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
         inside = _within(fp, pts, inflate).reshape(gx.shape)
-        raster[i0:i1, j0:j1] |= inside
+        raster[i0 - i_lo:i1 - i_lo, j0 - j_lo:j1 - j_lo] |= inside
     return raster
 
 
@@ -196,7 +203,36 @@ class ConfigurationGrid:
     clearance: float
     """Conservative: clearance (m) every grid path keeps. Optimistic: the clearance of
     walking paths for which the grid is complete (none missed)."""
+    open_sides: tuple[bool, bool, bool, bool] = (False, False, False, False)
+    """For a grid of a window of the floor (`build_grid` with ``window``): which of its west,
+    east, south and north edges lie inside the floor, where the grid's free space may go on
+    beyond it. A whole-floor grid has none."""
     _memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @property
+    def labelled(self) -> bool:
+        """True once the components are labelled (`label`)."""
+        return "labels" in self._memo
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the grid's arrays (its free cells and, once labelled, its labels)."""
+        held = self.free.nbytes
+        if "labels" in self._memo:
+            held += sum(a.nbytes for a in self._memo["labels"])
+        return held
+
+    def border_labels(self) -> set[int]:
+        """Component labels of the free cells on the grid's open sides (`open_sides`): a
+        component without any is a component of the whole floor's grid too."""
+        if "border" not in self._memo:
+            labels, roots = self._raw_labels()
+            west, east, south, north = self.open_sides
+            edges = [e for e, side in ((labels[:, 0, :], west), (labels[:, -1, :], east),
+                                       (labels[:, :, 0], south), (labels[:, :, -1], north)) if side]
+            found = np.unique(np.concatenate([e.ravel() for e in edges])) if edges else np.zeros(0, np.int64)
+            self._memo["border"] = {int(v) for v in np.unique(roots[found]) if v}
+        return self._memo["border"]
 
     def is_free(self, pose: Pose2D) -> bool:
         return bool(self.free[self.spec.index_of(pose)])
@@ -216,6 +252,11 @@ class ConfigurationGrid:
         """Connected-component labels (0 = blocked), headings wrapping around."""
         labels, roots = self._raw_labels()
         return roots[labels]
+
+    def labels_at(self, h: np.ndarray, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """The component labels of the cells ``(h, ix, iy)`` (index arrays; 0 = blocked)."""
+        labels, roots = self._raw_labels()
+        return roots[labels[h, ix, iy]]
 
     def label_of(self, pose: Pose2D) -> int:
         """The component label of the cell of ``pose`` (0 if blocked)."""
@@ -237,10 +278,14 @@ class ConfigurationGrid:
         dy = np.maximum(np.abs(ys - y) - half, 0.0)
         return dx[:, None] ** 2 + dy[None, :] ** 2 <= radius ** 2
 
-    def labels_in(self, cells: np.ndarray) -> set[int]:
+    def labels_in(self, cells: np.ndarray, offset: tuple[int, int] = (0, 0)) -> set[int]:
         """Component labels of the free cells in a cell mask: (nx, ny) for every heading, or
-        (headings, nx, ny)."""
+        (headings, nx, ny); with ``offset`` ``(i0, j0)``, a smaller mask whose first cell is
+        cell ``(i0, j0)`` (its cost is then the mask's size, not the grid's)."""
         labels, roots = self._raw_labels()
+        if offset != (0, 0) or cells.shape[-2:] != labels.shape[1:]:
+            i0, j0 = offset
+            labels = labels[:, i0:i0 + cells.shape[-2], j0:j0 + cells.shape[-1]]
         if cells.ndim == 2:
             found = np.unique(labels[:, cells])
         else:
@@ -256,6 +301,7 @@ def build_grid(
     mode: str = "conservative",
     clearance: float = 0.0,
     deadline: float | None = None,
+    window: tuple[int, int, int, int] | None = None,
 ) -> ConfigurationGrid:
     """The configuration grid of a rectangular ``footprint`` (length, width in m)
     among ``obstacles``, inside ``spec``'s rectangle.
@@ -263,6 +309,12 @@ def build_grid(
     ``deadline`` (a ``time.perf_counter()`` value, s): checked before each heading bin is
     computed; past it, `envmanip_tamp.samplers.base.TimeLimitReached` is raised (a grid has
     no partial result).
+
+    ``window`` ``(i0, i1, j0, j1)``: only the cells ``i0 <= ix < i1``, ``j0 <= iy < j1`` of
+    ``spec`` (clamped to it); their free cells are exactly those of the whole grid (the
+    obstacles around the window are rasterised too). The result's spec is the window's
+    (cell ``(0, 0)`` is the window's first) and its `ConfigurationGrid.open_sides` say which
+    edges are inside the floor. Cost and memory scale with the window's area.
 
     In ``conservative`` mode the footprint is turned through each whole heading bin
     and inflated so that straight moves between neighbouring cell centres are
@@ -287,13 +339,23 @@ def build_grid(
         obstacle_inflate = 0.0
         foot_inflate = 0.0
         guaranteed = half_diag + foot_radius * spec.heading_step / 2.0
-    # beyond the floor rectangle is obstacle: the cells whose centres lie outside it (the
-    # last row may straddle ``upper``), and a ring of padding cells
-    raster = rasterise(obstacles, spec, obstacle_inflate, bounds=(spec.lower, spec.upper))
     nx, ny = spec.shape
-    free = np.empty((spec.headings, nx, ny), dtype=bool)
+    i0, i1, j0, j1 = window if window is not None else (0, nx, 0, ny)
+    i0, i1, j0, j1 = max(i0, 0), min(i1, nx), max(j0, 0), min(j1, ny)
+    if i0 >= i1 or j0 >= j1:
+        raise ValueError(f"the window {window} holds no cell of the {nx} x {ny} grid")
+    wx, wy = i1 - i0, j1 - j0
+    # beyond the floor rectangle is obstacle: the cells whose centres lie outside it (the
+    # last row may straddle ``upper``), and the padding cells beyond the grid
     pad = int(math.ceil((foot_radius + foot_inflate) / spec.resolution)) + 2
-    padded = np.pad(raster, pad, constant_values=True).astype(np.float32)
+    raster = rasterise(obstacles, spec, obstacle_inflate, bounds=(spec.lower, spec.upper),
+                       cells=(i0 - pad, i1 + pad, j0 - pad, j1 + pad))
+    raster[:max(pad - i0, 0)] = True
+    raster[raster.shape[0] - max(i1 + pad - nx, 0):] = True
+    raster[:, :max(pad - j0, 0)] = True
+    raster[:, raster.shape[1] - max(j1 + pad - ny, 0):] = True
+    padded = raster.astype(np.float32)
+    free = np.empty((spec.headings, wx, wy), dtype=bool)
     # a rectangle turned by pi is itself: bins h and h + headings/2 are equal
     half = spec.headings // 2 if spec.headings % 2 == 0 else spec.headings
     convolve = _Convolution(padded)
@@ -301,10 +363,27 @@ def build_grid(
         stop_if_past(deadline, f"building the {mode} configuration grid")
         kernel = _footprint_kernel(length, width, spec, h, foot_inflate, mode == "conservative")
         hits = convolve(kernel[::-1, ::-1])
-        free[h] = hits[pad:pad + nx, pad:pad + ny] < 0.5
+        free[h] = hits[pad:pad + wx, pad:pad + wy] < 0.5
     if half < spec.headings:
         free[half:] = free[:half]
-    return ConfigurationGrid(spec, free, mode, guaranteed)
+    if (i0, i1, j0, j1) == (0, nx, 0, ny):
+        return ConfigurationGrid(spec, free, mode, guaranteed)
+    lower = (spec.lower[0] + i0 * spec.resolution, spec.lower[1] + j0 * spec.resolution)
+    # an upper corner half a cell short of the window's, so that its shape is (wx, wy) exactly
+    upper = (lower[0] + (wx - 0.5) * spec.resolution, lower[1] + (wy - 0.5) * spec.resolution)
+    sub = GridSpec(spec.resolution, spec.headings, lower, upper)
+    return ConfigurationGrid(sub, free, mode, guaranteed, (i0 > 0, i1 < nx, j0 > 0, j1 < ny))
+
+
+def window_around(spec: GridSpec, x: float, y: float, half_size: float) -> tuple[int, int, int, int]:
+    """The cell range ``(i0, i1, j0, j1)`` of ``spec`` (clamped to it) of the square window of
+    half side ``half_size`` (m) centred on ``(x, y)``."""
+    nx, ny = spec.shape
+    i0 = max(math.floor((x - half_size - spec.lower[0]) / spec.resolution), 0)
+    i1 = min(math.floor((x + half_size - spec.lower[0]) / spec.resolution) + 1, nx)
+    j0 = max(math.floor((y - half_size - spec.lower[1]) / spec.resolution), 0)
+    j1 = min(math.floor((y + half_size - spec.lower[1]) / spec.resolution) + 1, ny)
+    return i0, i1, j0, j1
 
 
 class _Convolution:

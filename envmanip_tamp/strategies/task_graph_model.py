@@ -43,7 +43,7 @@ the skipping route is never costlier, so the first route is unchanged by this fi
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
@@ -90,6 +90,10 @@ ANCHOR_RADIUS = 0.05
 at least, around the goal."""
 DISTANCE_RESOLUTION = 0.1
 """Cell size (m) of the coarse floor grid on which walking distances are estimated."""
+DISTANCE_LIMIT = 2.0
+"""Each anchor's distance search first stops at this many times the straight distance to its
+farthest partner (plus 1 m); partners it has not reached by then are searched for again
+without a limit (the distances are exact either way)."""
 TIE_BREAK = 1e-3
 """Weight per metre of walking distance in the ``workload`` and ``objects`` arc costs."""
 ARC_COSTS = ("distance", "workload", "objects")
@@ -155,16 +159,16 @@ def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 
     anchors.update({obj.name: (obj.pose.x, obj.pose.y) for obj in scene.movable})
     anchors[GOAL] = (scene.goal.x, scene.goal.y)
     nodes = (START, *names, GOAL)
-    walk = _walking_distances(fixed, scene.bounds, [anchors[n] for n in nodes])
-
-    workload = {obj.name: obj.workload for obj in scene.movable}
-    graph = nx.DiGraph()
-    graph.add_nodes_from(nodes)
     by_region: dict[int, list[int]] = {}
     for i, n in enumerate(nodes):
         for label in regions[n]:
             by_region.setdefault(label, []).append(i)
     pairs = {(i, j) for members in by_region.values() for i in members for j in members if i < j}
+    walk = _walking_distances(fixed, scene.bounds, [anchors[n] for n in nodes], pairs=pairs)
+
+    workload = {obj.name: obj.workload for obj in scene.movable}
+    graph = nx.DiGraph()
+    graph.add_nodes_from(nodes)
     for i, j in sorted(pairs):
         for u, v in ((i, j), (j, i)):
             head, tail = nodes[v], nodes[u]
@@ -255,19 +259,23 @@ def _object_regions(grid: ConfigurationGrid, floor: np.ndarray, obj: MovableObje
     within = (gap <= STANDING_REACH) & open_floor
     seed = within & (gap <= spec.resolution)
     near = ndimage.binary_propagation(seed, structure=np.ones((3, 3), dtype=bool), mask=within)
-    cells = np.zeros((nx_, ny_), dtype=bool)
-    cells[i0:i1, j0:j1] = near
-    return frozenset(grid.labels_in(cells))
+    return frozenset(grid.labels_in(near, offset=(i0, j0)))
 
 
 def _walking_distances(
     fixed: list[Footprint],
     bounds: tuple[tuple[float, float], tuple[float, float]],
     anchors: list[tuple[float, float]],
+    *,
+    pairs: Collection[tuple[int, int]] | None = None,
 ) -> np.ndarray:
     """(k, k) walking distances (m) between ``anchors``: geodesics on the coarse floor grid
     (fixed geometry inflated by half a cell diagonal, so thin walls do not leak diagonally),
-    each anchor snapped to its nearest free cell; Euclidean where the grid has no path."""
+    each anchor snapped to its nearest free cell; Euclidean where the grid has no path.
+
+    ``pairs`` ``(i, j)``: only these entries (and their mirror images) are needed; the others
+    are left Euclidean. Each anchor's search then stops beyond its farthest partner (see
+    `DISTANCE_LIMIT`), so its cost follows its partners' spread, not the floor's area."""
     spec = GridSpec(DISTANCE_RESOLUTION, 1, *bounds)
     blocked = rasterise(fixed, spec, DISTANCE_RESOLUTION * math.sqrt(2.0) / 2.0)
     nx_, ny_ = spec.shape
@@ -290,9 +298,26 @@ def _walking_distances(
         weights.append(np.full(int(ok.sum()), DISTANCE_RESOLUTION * math.hypot(di, dj)))
     n = free.size
     ends = (np.concatenate(rows), np.concatenate(cols))
-    adjacency = coo_matrix((np.concatenate(weights), ends), shape=(n, n))
+    adjacency = coo_matrix((np.concatenate(weights), ends), shape=(n, n)).tocsr()
     xs, ys = spec.cell_centres()
     fx, fy = xs[free // ny_], ys[free % ny_]
     snapped = np.array([int(np.argmin((fx - x) ** 2 + (fy - y) ** 2)) for x, y in anchors])
-    dist = dijkstra(adjacency.tocsr(), directed=False, indices=snapped)[:, snapped]
-    return np.where(np.isfinite(dist), dist, euclid)
+    if pairs is None:
+        dist = dijkstra(adjacency, directed=False, indices=snapped)[:, snapped]
+        return np.where(np.isfinite(dist), dist, euclid)
+    out = euclid.copy()
+    partners: dict[int, list[int]] = {}
+    for i, j in pairs:
+        partners.setdefault(min(i, j), []).append(max(i, j))
+    for i, js in sorted(partners.items()):
+        targets = snapped[js]
+        # the grid distance between two anchors is at least their cells' distance, less a
+        # cell diagonal for the snapping; searching to a multiple of it finds most at once
+        limit = DISTANCE_LIMIT * float(euclid[i, js].max()) + 2.0 * DISTANCE_RESOLUTION + 1.0
+        row = dijkstra(adjacency, directed=False, indices=int(snapped[i]), limit=limit)[targets]
+        if not np.isfinite(row).all():
+            row = dijkstra(adjacency, directed=False, indices=int(snapped[i]))[targets]
+        d = np.where(np.isfinite(row), row, euclid[i, js])
+        out[i, js] = d
+        out[js, i] = d
+    return out

@@ -162,3 +162,29 @@ def test_paper_lab_build_time_is_reported(record_property):
     seconds = BUILD_SECONDS["paper_lab.yaml"]
     record_property("paper_lab_task_graph_build_s", round(seconds, 3))
     assert seconds > 0.0  # measured and reported, never bounded here
+
+
+@pytest.mark.parametrize("name", ["paper_lab.yaml", "scaling/clutter_30.yaml"])
+def test_walking_distances_of_the_arcs_alone_equal_the_dense_ones(name):
+    import numpy as np
+
+    from envmanip_tamp.strategies.task_graph_model import _walking_distances
+    from envmanip_tamp.world.footprint import Footprint
+
+    scene = load_inputs(DOMAIN, SCENES / name).scene
+    fixed = [Footprint.of_shape(f.shape, f.pose) for f in scene.fixed]
+    anchors = [(scene.start.x, scene.start.y), *((o.pose.x, o.pose.y) for o in scene.movable),
+               (scene.goal.x, scene.goal.y)]
+    dense = _walking_distances(fixed, scene.bounds, anchors)
+    pairs = {(i, j) for i in range(len(anchors)) for j in range(i + 1, len(anchors)) if (i + j) % 3 == 0}
+    sparse = _walking_distances(fixed, scene.bounds, anchors, pairs=pairs)
+    for i, j in pairs:
+        assert sparse[i, j] == pytest.approx(dense[i, j], abs=1e-9)
+        assert sparse[j, i] == pytest.approx(dense[j, i], abs=1e-9)
+    # the graph's arc weights are those of the dense distances
+    graph = task_graph(name) if name == "paper_lab.yaml" else None
+    if graph is not None:
+        index = {n: k for k, n in enumerate(graph.nodes)}
+        for u, v, data in graph.graph.edges(data=True):
+            assert data["walk"] == pytest.approx(dense[index[u], index[v]], abs=1e-9)
+    assert np.all(np.isfinite(sparse))

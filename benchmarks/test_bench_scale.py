@@ -1,0 +1,66 @@
+"""Scaling of the task-graph strategy: end-to-end `envmanip solve` on the generated clutter
+scenes of 10, 30, 100 and 300 movable objects (`scenes/scaling/`, made by
+`tools/generate_scene.py`), cost ``distance``, seed 0.
+
+Run with ``pytest benchmarks/test_bench_scale.py -p no:cacheprovider --benchmark-enable``
+(a few minutes on 2 cores). Each round solves in a fresh process, as a user's run does (its
+own world, reachable-area load and OMPL seed), so the time includes start-up and loading;
+``extra_info`` carries the planner's own ``planning_time_s``, the objects displaced and the
+process's peak resident set size (``peak_rss_mb``, from ``getrusage`` in that process).
+Targets (issue 5): clutter_100 <= 10 s and clutter_300 <= 60 s end to end (medians).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import DOMAIN, SCENES
+
+# solve in this process, then report its peak RSS (kB on Linux) on the last line of stderr
+DRIVER = """
+import resource, sys
+from envmanip_tamp.cli import main
+try:
+    status = main(sys.argv[1:])
+finally:
+    print(f"peak_rss_kb={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", file=sys.stderr)
+sys.exit(status)
+"""
+
+ROUNDS = {10: 3, 30: 3, 100: 3, 300: 1}
+"""Rounds per scene: the 300-object scene once (it is the slow one)."""
+
+
+def _solve(scene: str, plan_path) -> dict:
+    done = subprocess.run(
+        [sys.executable, "-c", DRIVER, "solve", str(DOMAIN), str(SCENES / "scaling" / scene),
+         "--strategy", "task-graph", "--cost", "distance", "--seed", "0", "--time-limit", "300", "-q",
+         "-o", str(plan_path)],
+        capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rss_kb = int(done.stderr.strip().splitlines()[-1].split("=", 1)[1])
+    plan = json.loads(plan_path.read_text())
+    return {"rss_kb": rss_kb, "plan": plan}
+
+
+@pytest.mark.parametrize("objects", sorted(ROUNDS))
+def test_bench_task_graph_scale(benchmark, tmp_path, objects):
+    runs: list[dict] = []
+    benchmark.pedantic(lambda: runs.append(_solve(f"clutter_{objects}.yaml", tmp_path / "plan.json")),
+                       rounds=ROUNDS[objects], iterations=1)
+    plan = runs[-1]["plan"]
+    assert plan["status"] == "solved"
+    assert all(r["plan"]["displaced"] == plan["displaced"] for r in runs)  # same seed, same plan
+    times = sorted(r["plan"]["metrics"]["planning_time_s"] for r in runs)
+    benchmark.extra_info.update({
+        "objects": objects,
+        "displaced": plan["displaced"],
+        "walk_distance_m": plan["metrics"]["walk_distance"],
+        "planning_time_s_median": times[len(times) // 2],
+        "peak_rss_mb": max(r["rss_kb"] for r in runs) / 1024.0,
+        "sampler_calls": plan["metrics"]["sampler_calls"],
+    })
