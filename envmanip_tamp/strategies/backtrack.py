@@ -483,6 +483,7 @@ def _optimistic(k: Knowledge, level: int) -> _Layer:
     made_by: dict[str, tuple] = dict(k.origin)
     node = dict(k.node)
     movables = k.movables
+    grouped: set[tuple[str, ...]] = set()
     for d in range(1, MAX_DEPTH + 1):
         for decl in k.domain.samplers:
             if decl.kind != "sampler" or decl.name not in STREAMS:
@@ -495,6 +496,11 @@ def _optimistic(k: Knowledge, level: int) -> _Layer:
                     continue
                 if pairs is not None and not _adjacent(k.graph, node, inputs, level):
                     continue
+                if decl.name in EAGER:
+                    # one search covers all of an object's grasps: offer one optimistic stance
+                    if inputs[:2] in grouped:
+                        continue
+                    grouped.add(inputs[:2])
                 names = [f"#{_PREFIX[v.type]}{next(counter)}" for v in decl.outputs]
                 layer.made[inst.key] = names
                 binding = dict(zip((v.name for v in decl.inputs), inputs))

@@ -43,15 +43,15 @@ def doorway():
     ctx.close()
 
 
-def test_the_optimistic_layer_offers_one_displacement_chain_per_grasp_and_walks_between_its_confs(doorway):
+def test_the_optimistic_layer_offers_one_stance_search_per_object_and_walks_between_its_confs(doorway):
     k = _initial_knowledge(doorway, doorway.domain)
     layer = _optimistic(k, level=1)
     samplers = {inst.sampler.name for inst, _ in layer.producer.values()}
     assert samplers == {"standing-location", "whole-body-reach", "displacing-location", "whole-body-release",
                         "walking-path"}
-    grasps = [f for f in k.facts if f[0] == "grasp-of"]
     stances = {inst.inputs for inst, _ in layer.producer.values() if inst.sampler.name == "standing-location"}
-    assert len(stances) == len(grasps)
+    # one search covers all of an object's grasps (it certifies the grasp it picks)
+    assert sorted(obj for obj, _, _ in stances) == sorted(o.name for o in doorway.scene.movable)
     walks = {inst.inputs for inst, _ in layer.producer.values() if inst.sampler.name == "walking-path"}
     assert (START, GOAL) in walks
     assert all(a != GOAL and b != START for a, b in walks)  # from sources to targets only
