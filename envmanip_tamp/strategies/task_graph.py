@@ -6,9 +6,10 @@
    object removed, says whether start and goal can be connected at all; if not, the scene
    is unsolvable (``disconnected``, with the proof's statement). A graph with a route
    needs no proof (it costs about 0.35 s on a 10 m x 8 m floor), so it is skipped.
-3. Each route is refined object by object (`refine.refine_route`); a route that fails is
-   recorded with its reason and the next-best route is tried, until one refines, the
-   routes run out (no plan), or the time limit passes.
+3. Each route is refined object by object (`refine.refine_route`); a route that fails (or
+   whose plan fails validation, `PlanningContext.check_plan`) is recorded with its reason
+   and the next-best route is tried, until one refines, the routes run out (no plan), or
+   the time limit passes.
 
 The deadline reaches every step: the grids stop between heading bins
 (`TimeLimitReached`), the samplers through their budgets (`Budget.until`), the refinement
@@ -66,7 +67,13 @@ def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> Str
             with ctx.collision.saved():
                 outcome = refine_route(ctx, route.objects, deadline=deadline)
             if outcome.ok:
-                return StrategyResult("solved", None, outcome.value, tuple(attempts))
+                violation = ctx.check_plan(outcome.value) if ctx.check_plan is not None else None
+                if violation is None:
+                    return StrategyResult("solved", None, outcome.value, tuple(attempts))
+                log.warning("route %s refined into a plan that fails validation: %s", list(route.objects),
+                            violation)
+                attempts.append((route.objects, f"the refined plan fails validation: {violation}"))
+                continue
             if past(deadline):
                 return _timeout(f"while refining route [{', '.join(route.objects)}] ({outcome.detail})",
                                 attempts)

@@ -5,6 +5,7 @@ validated by the planner and again here from its JSON, as `envmanip validate` re
 from __future__ import annotations
 
 import subprocess
+import time
 import sys
 
 import pytest
@@ -114,3 +115,21 @@ def test_backtrack_same_seed_same_plan_apart_from_timings(tmp_path):
         text = (run_dir / "plan.json").read_text()
         outputs.append([line for line in text.splitlines() if "planning_time_s" not in line])
     assert outputs[0] == outputs[1]
+
+
+def test_backtrack_never_reports_a_plan_that_fails_validation(doorway):
+    from envmanip_tamp.strategies.backtrack import solve_backtrack
+
+    checked = []
+
+    def reject(refinement):
+        checked.append(refinement)
+        return "step 0: base_collision: injected"
+
+    doorway.check_plan = reject
+    try:
+        result = solve_backtrack(doorway, "distance", deadline=time.perf_counter() + 8.0)
+    finally:
+        doorway.check_plan = None
+    assert checked, "the strategy never asked for validation"
+    assert result.status in ("timeout", "unsolvable")

@@ -1,0 +1,44 @@
+"""Strategies validate a plan before they report it (`PlanningContext.check_plan`): a
+refinement that fails is a failed attempt, never an answer."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from envmanip_tamp.strategies.context import PlanningContext
+from envmanip_tamp.strategies.task_graph import solve_task_graph
+from envmanip_tamp.world.inputs import load_inputs
+from tests.conftest import DOMAIN, SCENES
+
+
+@pytest.fixture()
+def doorway():
+    inputs = load_inputs(DOMAIN, SCENES / "doorway_chair.yaml")
+    ctx = PlanningContext.build(inputs.scene, seed=0)
+    ctx.domain = inputs.domain
+    yield ctx
+    ctx.close()
+
+
+def test_a_route_whose_plan_fails_validation_is_recorded_and_not_reported(doorway):
+    checked = []
+
+    def reject(refinement):
+        checked.append(refinement)
+        return "step 0: base_collision: injected"
+
+    doorway.check_plan = reject
+    result = solve_task_graph(doorway, "distance", deadline=time.perf_counter() + 60)
+    assert checked, "the strategy never asked for validation"
+    assert result.status == "unsolvable"
+    assert "fails validation" in result.reason and "injected" in result.reason
+    assert all("fails validation" in why for _, why in result.attempts)
+
+
+def test_a_plan_that_passes_validation_is_reported(doorway):
+    doorway.check_plan = lambda refinement: None
+    result = solve_task_graph(doorway, "distance", deadline=time.perf_counter() + 60)
+    assert result.status == "solved"
+    assert result.refinement.displaced == ("red_chair_1",)
