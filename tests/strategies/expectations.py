@@ -12,6 +12,16 @@ from tests.conftest import REPO
 
 CATALOGUE = {e["scene"]: e for e in yaml.safe_load((REPO / "tests" / "catalogue.yaml").read_text())["scenes"]}
 
+SOLVE_CASES = (("paper_lab.yaml", "distance"), ("paper_lab.yaml", "workload"), ("free_walk.yaml", "distance"),
+               ("doorway_chair.yaml", "distance"), ("future_blocking.yaml", "distance"),
+               ("non_monotone.yaml", "distance"), ("two_routes.yaml", "distance"))
+"""The end-to-end solves of the default suite: (scene, cost)."""
+
+
+def solve_cases(strategy: str) -> list[tuple[str, str]]:
+    """The `SOLVE_CASES` the catalogue says ``strategy`` solves."""
+    return [(scene, cost) for scene, cost in SOLVE_CASES if CATALOGUE[scene]["strategies"][strategy] == "solved"]
+
 
 def assert_catalogued_answer(plan, inputs, scene: str, cost: str) -> None:
     """``plan`` (as read back from its JSON) is solved, displaces what the catalogue expects

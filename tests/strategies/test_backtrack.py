@@ -5,7 +5,6 @@ validated by the planner and again here from its JSON, as `envmanip validate` re
 from __future__ import annotations
 
 import subprocess
-import time
 import sys
 
 import pytest
@@ -16,7 +15,7 @@ from envmanip_tamp.strategies.registry import STRATEGIES
 from envmanip_tamp.symbolic import parse_domain
 from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
-from tests.strategies.expectations import CATALOGUE, assert_catalogued_answer
+from tests.strategies.expectations import CATALOGUE, assert_catalogued_answer, solve_cases
 
 
 
@@ -80,15 +79,7 @@ def run_cli(scene: str, cost: str, tmp_path, seed: int = 0):
     return load_inputs(DOMAIN, SCENES / scene), read_plan(out), result
 
 
-CASES = [
-    ("paper_lab.yaml", "distance"),
-    ("paper_lab.yaml", "workload"),
-    ("free_walk.yaml", "distance"),
-    ("doorway_chair.yaml", "distance"),
-    ("future_blocking.yaml", "distance"),
-    ("non_monotone.yaml", "distance"),
-    ("two_routes.yaml", "distance"),
-]
+CASES = solve_cases("backtrack")
 
 
 @pytest.mark.parametrize("scene,cost", CASES, ids=[f"{s[:-5]}-{c}" for s, c in CASES])
@@ -116,20 +107,3 @@ def test_backtrack_same_seed_same_plan_apart_from_timings(tmp_path):
         outputs.append([line for line in text.splitlines() if "planning_time_s" not in line])
     assert outputs[0] == outputs[1]
 
-
-def test_backtrack_never_reports_a_plan_that_fails_validation(doorway):
-    from envmanip_tamp.strategies.backtrack import solve_backtrack
-
-    checked = []
-
-    def reject(refinement):
-        checked.append(refinement)
-        return "step 0: base_collision: injected"
-
-    doorway.check_plan = reject
-    try:
-        result = solve_backtrack(doorway, "distance", deadline=time.perf_counter() + 8.0)
-    finally:
-        doorway.check_plan = None
-    assert checked, "the strategy never asked for validation"
-    assert result.status in ("timeout", "unsolvable")

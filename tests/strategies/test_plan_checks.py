@@ -7,6 +7,7 @@ import time
 
 import pytest
 
+from envmanip_tamp.strategies.backtrack import solve_backtrack
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.task_graph import solve_task_graph
 from envmanip_tamp.world.inputs import load_inputs
@@ -22,19 +23,29 @@ def doorway():
     ctx.close()
 
 
-def test_a_route_whose_plan_fails_validation_is_recorded_and_not_reported(doorway):
-    checked = []
-
+def rejecting(checked: list):
     def reject(refinement):
         checked.append(refinement)
         return "step 0: base_collision: injected"
+    return reject
 
-    doorway.check_plan = reject
+
+def test_a_route_whose_plan_fails_validation_is_recorded_and_not_reported(doorway):
+    checked: list = []
+    doorway.check_plan = rejecting(checked)
     result = solve_task_graph(doorway, "distance", deadline=time.perf_counter() + 60)
     assert checked, "the strategy never asked for validation"
     assert result.status == "unsolvable"
     assert "fails validation" in result.reason and "injected" in result.reason
     assert all("fails validation" in why for _, why in result.attempts)
+
+
+def test_backtrack_never_reports_a_plan_that_fails_validation(doorway):
+    checked: list = []
+    doorway.check_plan = rejecting(checked)
+    result = solve_backtrack(doorway, "distance", deadline=time.perf_counter() + 8.0)
+    assert checked, "the strategy never asked for validation"
+    assert result.status in ("timeout", "unsolvable")
 
 
 def test_a_plan_that_passes_validation_is_reported(doorway):

@@ -14,16 +14,9 @@ from envmanip_tamp.plan.io import read_plan
 from envmanip_tamp.planner import solve
 from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
-from tests.strategies.expectations import assert_catalogued_answer
+from tests.strategies.expectations import assert_catalogued_answer, solve_cases
 
-CASES = [
-    ("paper_lab.yaml", "distance"),
-    ("paper_lab.yaml", "workload"),
-    ("free_walk.yaml", "distance"),
-    ("doorway_chair.yaml", "distance"),
-    ("future_blocking.yaml", "distance"),
-    ("two_routes.yaml", "distance"),
-]
+CASES = solve_cases("task-graph")
 
 
 def run(scene: str, cost: str, seed: int = 0):
