@@ -405,6 +405,9 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
             graph: TaskGraph | None = None) -> StrategyResult:
     k = _initial_knowledge(ctx, domain, deadline)
     k.graph = graph
+    if graph is not None:
+        k.world.regions = graph.grid
+        k.world.initial = {obj.name: obj.pose for obj in ctx.scene.movable}
     initial = {obj.name: obj.pose for obj in ctx.scene.movable}
     level = 1
     if EAGER_AT_START:

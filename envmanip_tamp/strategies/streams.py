@@ -118,6 +118,8 @@ class StreamWorld:
         preview: per object, a walking path from its stance region to the goal with every
             movable removed, whose corridor a displacement keeps free (paper VII-A).
         deadline: the run's (``time.perf_counter()``, s) or None: every sampler stops there.
+        regions: the task graph's labelled conservative grid (every movable where the scene
+            puts it), or None; initial: those poses.
         releases: the release motions found while checking displacement candidates.
         reaches: the straight reach motions that confirmed stances, and their back-offs.
         produced: per stream instance, the outputs it made so far (for diverse retries).
@@ -125,6 +127,8 @@ class StreamWorld:
 
     ctx: PlanningContext
     deadline: float | None = None
+    regions: object | None = None
+    initial: Mapping[str, Pose2D] = field(default_factory=dict)
     releases: dict[tuple[str, Pose2D], PostureSequence] = field(default_factory=dict)
     reaches: dict[tuple[str, Pose2D], tuple[PostureSequence, float]] = field(default_factory=dict)
     held: dict[tuple[str, Pose2D], np.ndarray] = field(default_factory=dict)
@@ -137,6 +141,16 @@ class StreamWorld:
         for name, pose in context.items():
             if name not in absent:
                 self.ctx.collision.set_object_pose(name, pose)
+
+    def separated(self, a: Pose2D, b: Pose2D | None, context: Context) -> bool:
+        """Whether, with every object where the scene puts it (``context`` is the initial
+        state), ``a`` and ``b`` lie in different regions of the task graph's conservative
+        grid (a first walk there is not worth planning: the walk round the fixed geometry
+        says what blocks it; a retry plans it anyway). False when unsure."""
+        if self.regions is None or b is None or dict(context) != dict(self.initial):
+            return False
+        la, lb = self.regions.label_of(a), self.regions.label_of(b)
+        return bool(la) and bool(lb) and la != lb
 
     def goal_walk(self, start: Pose2D, moved: Sequence[str] | None = None) -> WalkingPath | None:
         """A walk from ``start`` to the goal with the objects ``moved`` removed and the
@@ -171,7 +185,10 @@ def walking_path(world: StreamWorld, inputs: Sequence[object], context: Context,
     world.posed(context)
     goal = GoalRegion.of_goal(ctx.scene.goal) if q2.goal else q2.pose
     exact = None if q2.goal else q2.pose
-    out = _walk(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)
+    if attempt == 0 and world.separated(q1.pose, q2.pose if not q2.goal else None, context):
+        out = Outcome.fail(Failure.NO_PATH, "the start and goal regions of the task graph differ")
+    else:
+        out = _walk(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)
     if not out.ok and out.failure == Failure.NO_PATH and attempt > 0:
         out = _walk(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)  # not proven impossible: again
     if out.ok:
