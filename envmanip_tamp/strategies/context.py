@@ -13,9 +13,9 @@ from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
 from envmanip_tamp.samplers.base import SamplerStats
-from envmanip_tamp.symbolic.model import Domain
 from envmanip_tamp.samplers.reachable_area import ReachableArea, load_or_build
 from envmanip_tamp.samplers.walking_world import FclWalkingWorld, WalkingCache
+from envmanip_tamp.symbolic.model import Domain
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.shapes import Pose2D
 

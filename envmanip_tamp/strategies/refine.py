@@ -46,11 +46,11 @@ from envmanip_tamp.samplers.displacement_location import (
     search_displacement_location,
 )
 from envmanip_tamp.samplers.motion_phases import reach_motion, release_motion
-from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequence
 from envmanip_tamp.samplers.standing_location import Stance, search_standing_location
-from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
 from envmanip_tamp.samplers.walking_path import GoalRegion, WalkingPath, check_path, sample_walking_path
 from envmanip_tamp.samplers.walking_world import WalkingValidity, disk_reachability
+from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
+from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequence
 from envmanip_tamp.strategies.context import PlanningContext, move_configuration
 from envmanip_tamp.world.shapes import Pose2D
 

@@ -30,8 +30,19 @@ from envmanip_tamp.samplers.walking_path import GoalRegion, WalkingPath
 from envmanip_tamp.samplers.whole_body_motion import PostureSequence
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.refine import (
-    DISPLACEMENT_BUDGET, HEADING_SLACK, MOTION_BUDGET, STANCE_BUDGET, STRAIGHT_MOTION_BUDGET,
-    STRAIGHT_STANCE_BUDGET, _heading_towards, _near, _plan_carry, _reach, _release_at, _starting_with, _walk,
+    DISPLACEMENT_BUDGET,
+    HEADING_SLACK,
+    MOTION_BUDGET,
+    STANCE_BUDGET,
+    STRAIGHT_MOTION_BUDGET,
+    STRAIGHT_STANCE_BUDGET,
+    _heading_towards,
+    _near,
+    _plan_carry,
+    _reach,
+    _release_at,
+    _starting_with,
+    _walk,
 )
 from envmanip_tamp.world.footprint import Footprint, overlaps
 from envmanip_tamp.world.object_types import GraspSpec

@@ -8,15 +8,17 @@ import subprocess
 import sys
 
 import pytest
+
 from envmanip_tamp.plan.io import read_plan
-from envmanip_tamp.strategies.backtrack import GOAL, START, Instance, _initial_knowledge, _optimistic, derive_roles
+from envmanip_tamp.strategies.backtrack import _initial_knowledge
+from envmanip_tamp.strategies.knowledge import GOAL, START, Instance, derive_roles
+from envmanip_tamp.strategies.optimism import optimistic_layer
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import STRATEGIES
 from envmanip_tamp.symbolic import parse_domain
 from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 from tests.strategies.expectations import CATALOGUE, assert_catalogued_answer, solve_cases
-
 
 
 def test_backtrack_is_registered_beside_the_task_graph():
@@ -45,7 +47,7 @@ def doorway():
 
 def test_the_optimistic_layer_offers_one_stance_search_per_object_and_walks_between_its_confs(doorway):
     k = _initial_knowledge(doorway, doorway.domain)
-    layer = _optimistic(k, level=1)
+    layer = optimistic_layer(k, level=1)
     samplers = {inst.sampler.name for inst, _ in layer.producer.values()}
     assert samplers == {"standing-location", "whole-body-reach", "displacing-location", "whole-body-release",
                         "walking-path"}
