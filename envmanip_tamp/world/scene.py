@@ -286,19 +286,28 @@ def _check_geometry(reader: FieldReader, scene: Scene) -> None:
             reader.add("goal", what, "a goal the robot can stand on")
 
     fps = [(obj, obj.footprint()) for obj in scene.movable]
+    # footprints that overlap have overlapping bounds: the exact test only for those
+    fixed_boxes = [fp.bounds() for _, fp in fixed_fps]
+    boxes = [fp.bounds() for _, fp in fps]
     for i, (obj, fp) in enumerate(fps):
         field = f"movable[{i}] ({obj.name}).pose"
         if not fp.inside_rectangle(lower, upper, OVERLAP_TOLERANCE):
             reader.problems.append(_at(reader, obj.line, field, "the object's footprint leaves the bounds",
                                        "an object standing inside bounds"))
-        for f, ffp in fixed_fps:
-            if overlaps(fp, ffp, OVERLAP_TOLERANCE):
+        for (f, ffp), box in zip(fixed_fps, fixed_boxes):
+            if _boxes_meet(boxes[i], box) and overlaps(fp, ffp, OVERLAP_TOLERANCE):
                 reader.problems.append(_at(reader, obj.line, field, f"overlaps fixed '{f.name}'",
                                            "objects standing clear of fixed geometry"))
-        for other, ofp in fps[:i]:
-            if overlaps(fp, ofp, OVERLAP_TOLERANCE):
+        for (other, ofp), box in zip(fps[:i], boxes[:i]):
+            if _boxes_meet(boxes[i], box) and overlaps(fp, ofp, OVERLAP_TOLERANCE):
                 reader.problems.append(_at(reader, obj.line, field, f"overlaps movable '{other.name}'",
                                            "objects standing clear of each other"))
+
+
+def _boxes_meet(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
+    """Whether two ``(xmin, ymin, xmax, ymax)`` boxes (m) intersect (footprints whose bounds
+    do not cannot overlap)."""
+    return min(a[2], b[2]) > max(a[0], b[0]) and min(a[3], b[3]) > max(a[1], b[1])
 
 
 def _at(reader: FieldReader, line: int | None, field: str, what: str, expected: str) -> Problem:
