@@ -35,9 +35,8 @@ plan), `streams` (the samplers bound to the world); this module runs the loop.
 
 A first walk between configurations in different regions of the task graph's free space
 (with every object where the scene puts it) goes straight to the walk round the fixed
-geometry, whose crossings say what blocks it. `EAGER_AT_START` would call the cheap samplers
-for every object before the first search; it is off: the task graph's walking distances
-already order the first skeletons well.
+geometry, whose crossings say what blocks it. Samplers are called only as skeletons need
+them: the task graph's walking distances already order the first skeletons well.
 """
 
 from __future__ import annotations
@@ -55,7 +54,7 @@ from envmanip_tamp.strategies.binding import (
     refinement_of,
 )
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.knowledge import EAGER, GOAL, START, Instance, Knowledge, derive_roles
+from envmanip_tamp.strategies.knowledge import GOAL, START, Knowledge, derive_roles
 from envmanip_tamp.strategies.optimism import optimistic_layer
 from envmanip_tamp.strategies.refine import TIME_LIMIT, past
 from envmanip_tamp.strategies.streams import (
@@ -116,33 +115,23 @@ class _SearchCost:
         return self.criterion.zero
 
 
-
-EAGER_AT_START = False
-"""Whether the cheap samplers are called for every object before the first search (real
-positions for the first skeletons) or only as skeletons need them (the task graph's
-walking distances already order the first skeletons well)."""
-
 def solve_backtrack(ctx: PlanningContext, cost: str, *, deadline: float) -> StrategyResult:
     """Plan with the generic search under ``cost``; stop at ``deadline`` (``perf_counter``)."""
     scene = ctx.scene
     if past(deadline):
         return StrategyResult("timeout", f"{TIME_LIMIT} before planning", None)
+    if ctx.domain is None:
+        raise ValueError("the backtrack strategy needs the planning context's domain (ctx.domain)")
     everything = tuple(obj.name for obj in scene.movable)
     try:
         proof = path_exists_proof(ctx.walking, scene.start, GoalRegion.of_goal(scene.goal), ignore=everything,
                                   cache=ctx.cache, deadline=deadline)
-    except TimeLimitReached as stop:
-        return StrategyResult("timeout", f"{TIME_LIMIT} {str(stop).removeprefix(TIME_LIMIT).strip()}", None)
-    if proof.no_path:
-        return StrategyResult("unsolvable", f"disconnected: even with every movable object removed, {proof.detail}",
-                              None)
-    if ctx.domain is None:
-        raise ValueError("the backtrack strategy needs the planning context's domain (ctx.domain)")
-    criterion = _SearchCost(cost_criterion(cost))
-    try:
+        if proof.no_path:
+            return StrategyResult("unsolvable", "disconnected: even with every movable object removed, "
+                                                f"{proof.detail}", None)
         graph = build_task_graph(scene, deadline=deadline)
         with ctx.collision.saved():
-            return _search(ctx, ctx.domain, criterion, deadline, graph)
+            return _search(ctx, ctx.domain, _SearchCost(cost_criterion(cost)), deadline, graph)
     except TimeLimitReached as stop:
         return StrategyResult("timeout", f"{TIME_LIMIT} {str(stop).removeprefix(TIME_LIMIT).strip()}", None)
 
@@ -178,10 +167,7 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
     if graph is not None:
         k.world.regions = graph.grid
         k.world.initial = {obj.name: obj.pose for obj in ctx.scene.movable}
-    initial = {obj.name: obj.pose for obj in ctx.scene.movable}
     level = 1
-    if EAGER_AT_START:
-        _eager(k, initial, level, deadline)
     for round_ in range(MAX_ROUNDS):
         if past(deadline):
             return StrategyResult("timeout", f"{TIME_LIMIT} after {round_} skeleton(s), level {level}", None)
@@ -191,9 +177,9 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
         result = plan_search(problem, criterion, heuristic="hmax", max_expansions=MAX_EXPANSIONS)
         if result.plan is None:
             if level >= MAX_LEVEL:
-                return StrategyResult("unsolvable", f"no plan: no skeleton binds within {MAX_LEVEL} sampler calls "
-                                                    f"per instance ({round_} skeleton(s) tried; {result.reason})",
-                                      None)
+                why = (f"no plan: no skeleton binds within {MAX_LEVEL} sampler calls per instance "
+                       f"({round_} skeleton(s) tried; {result.reason})")
+                return StrategyResult("unsolvable", why, None)
             level += 1
             log.info("no skeleton at level %d: level %d", level - 1, level)
             continue
@@ -213,30 +199,3 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
             continue
         return StrategyResult("solved", None, refinement)
     return StrategyResult("timeout", f"gave up after {MAX_ROUNDS} skeletons", None)
-
-
-def _eager(k: Knowledge, context: dict, level: int, deadline: float) -> None:
-    """Evaluate the cheap samplers at once: a standing location for each object where it
-    stands (one search over all its grasps, certifying the grasp it picks), then walks
-    from the start to every target configuration."""
-    for decl in k.domain.samplers:
-        if decl.name not in EAGER or decl.kind != "sampler":
-            continue
-        for obj in k.world.ctx.scene.movable:
-            if past(deadline):
-                return
-            grasps = sorted(f[2] for f in k.facts if f[0] == "grasp-of" and f[1] == obj.name)
-            pose = k.initial_pose[obj.name]
-            instances = [Instance(decl, (obj.name, pose, g)) for g in grasps]
-            k.evaluate(instances[0], context, level, alternatives=[k.values[g] for g in grasps[1:]])
-            for other in instances[1:]:
-                k.calls[other.key] = k.calls.get(other.key, 0) + 1
-    for decl in k.domain.samplers:
-        if decl.name not in k.roles.connectors:
-            continue
-        for target in sorted(k.targets):
-            if past(deadline):
-                return
-            inst = Instance(decl, (START, target))
-            if k.offered(inst.key, level):
-                k.evaluate(inst, context, level)

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, ReleaseStep, Step, WalkStep
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.knowledge import EAGER, GOAL, Instance, Knowledge
+from envmanip_tamp.strategies.knowledge import GOAL, GRASP_GROUPED, Instance, Knowledge
 from envmanip_tamp.strategies.optimism import Layer
 from envmanip_tamp.strategies.refine import TIME_LIMIT, Refinement, past
 from envmanip_tamp.strategies.streams import (
@@ -25,10 +25,6 @@ from envmanip_tamp.symbolic.successors import GroundAction, Task
 
 class BindingFailed(Exception):
     """Binding a skeleton stopped (a sampler failed or an action became inapplicable)."""
-
-
-
-# --- binding a skeleton ---------------------------------------------------------------------
 
 
 @dataclass
@@ -61,7 +57,7 @@ class _Binder:
             extra["keep_free"] = self.later_sweeps()
             extra["moved"] = self.moved_from_now()
             extra["walked_from"] = self.walked_from()
-        elif inst.sampler.name in EAGER:
+        elif inst.sampler.name in GRASP_GROUPED:
             covered = self.k.alternatives(real, self.level)
             extra["alternatives"] = [self.k.values[key[1][2]] for key in covered]
         outputs = self.k.evaluate(real, self.context, self.level, **extra)
@@ -103,7 +99,7 @@ class _Binder:
 
 
 def bind_skeleton(k: Knowledge, layer: Layer, plan: Sequence[GroundAction], level: int,
-          deadline: float) -> tuple[list[tuple[str, tuple[str, ...]]], list[dict]]:
+                  deadline: float) -> tuple[list[tuple[str, tuple[str, ...]]], list[dict]]:
     """The skeleton with every optimistic object replaced by a sampler's real output, each
     sampler called in the state its action is taken in; `BindingFailed` if one fails or
     an action is not applicable with the values found."""
@@ -158,7 +154,8 @@ class _Checker:
         return ("robot-at", GOAL) in self.atoms
 
 
-def check_motions(k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]], contexts: Sequence[dict]) -> None:
+def check_motions(k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]],
+                  contexts: Sequence[dict]) -> None:
     """Check the whole-body motions of a bound plan against the objects where they stand
     at each step (``contexts``; a motion found in one state may be used in another); a
     motion that fails loses its facts and the plan is rejected."""
@@ -166,7 +163,7 @@ def check_motions(k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]], co
         for arg in args:
             value = k.values[arg]
             if isinstance(value, TrajValue) and not motion_valid(k.world, value, context):
-                k.facts = {f for f in k.facts if arg not in f[1:]}
+                k.forget({arg})
                 raise BindingFailed(f"the motion {arg} of ({name} ...) collides where the objects stand then")
 
 
@@ -181,8 +178,7 @@ def check_plan(ctx: PlanningContext, k: Knowledge, bound: Sequence[tuple[str, tu
         return
     step = getattr(violation, "step", None)
     if step is not None and 0 <= step < len(bound):
-        faulty = {a for a in bound[step][1] if isinstance(k.values.get(a), (PathValue, TrajValue))}
-        k.facts = {f for f in k.facts if not faulty & set(f[1:])}
+        k.forget({a for a in bound[step][1] if isinstance(k.values.get(a), (PathValue, TrajValue))})
     raise BindingFailed(f"the plan fails validation: {violation}")
 
 
@@ -201,7 +197,8 @@ def refinement_of(k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]]) ->
             walked += paths[0].length_m
         elif name == "grasp":
             conf = next(v for v in values.values() if isinstance(v, ConfValue))
-            steps.append(GraspStep(text, args[0], conf.pose.as_tuple(), tuple(map(tuple, trajs[0].motion.joints()))))
+            steps.append(GraspStep(text, args[0], conf.pose.as_tuple(),
+                                   tuple(map(tuple, trajs[0].motion.joints()))))
         elif name == "displace":
             obj = args[0]
             p1, p2 = k.values[args[1]], k.values[args[2]]

@@ -25,9 +25,9 @@ log = logging.getLogger(__name__)
 
 START, GOAL = "q0", "qG"
 """The names of the start and goal configurations."""
-EAGER = ("standing-location",)
-"""Samplers cheap enough to call at once for every instance with real inputs (besides the
-walks from the start, see `_eager`)."""
+GRASP_GROUPED = ("standing-location",)
+"""Samplers whose one search covers every grasp of an object (it certifies the grasp it
+picks): one optimistic instance per object and pose, one call for all its grasps."""
 
 CALLS_PER_LEVEL = {"standing-location": 3}
 """Calls per level of the samplers cheap enough to retry more often than once a level
@@ -35,6 +35,7 @@ CALLS_PER_LEVEL = {"standing-location": 3}
 PER_OBJECT_ATTEMPTS = ("displacing-location",)
 """Samplers whose retries count per object and pose rather than per instance (a new stance
 makes a new instance; the place search should still try its next mode)."""
+
 
 @dataclass(frozen=True, slots=True)
 class Instance:
@@ -49,7 +50,6 @@ class Instance:
 
     def __str__(self) -> str:
         return f"{self.sampler.name}({' '.join(self.inputs)})"
-
 
 
 @dataclass
@@ -137,7 +137,7 @@ class Knowledge:
         for var, value in zip(instance.sampler.outputs, outcome.value):
             names.append(self.add(PREFIX[var.type], var.type, value))
         inputs = instance.inputs
-        if instance.sampler.name == "standing-location":
+        if instance.sampler.name in GRASP_GROUPED:
             inputs = self._chosen_grasp(inputs, outcome.value[0])
         binding = dict(zip((v.name for v in instance.sampler.inputs), inputs))
         binding.update(zip((v.name for v in instance.sampler.outputs), names))
@@ -164,7 +164,8 @@ class Knowledge:
         """A stance search over several grasps certifies the grasp it chose."""
         obj, pose, grasp = inputs
         for name, value in self.values.items():
-            if isinstance(value, GraspValue) and value.obj == obj and value.spec.name == conf.stance.grasp.name:
+            if (isinstance(value, GraspValue) and value.obj == obj
+                    and value.spec.name == conf.stance.grasp.name):
                 return (obj, pose, name)
         return inputs
 
@@ -174,15 +175,24 @@ class Knowledge:
         for atom in decl.certified:
             for place, arg in enumerate(atom.args):
                 name = binding.get(arg)
-                if name is None or self.types.get(name) != "conf":
-                    continue
-                role = self.roles.places.get((atom.predicate, place))
-                if role == "source":
-                    self.sources.add(name)
-                    self.targets.discard(name)
-                elif role == "target" and name not in self.sources:
-                    self.targets.add(name)
+                if name is not None and self.types.get(name) == "conf":
+                    assign_role(self.roles, atom.predicate, place, name, self.sources, self.targets)
 
+    def forget(self, names: set[str]) -> None:
+        """Drop every fact about the objects ``names`` (values found wanting)."""
+        self.facts = {f for f in self.facts if not names & set(f[1:])}
+
+
+def assign_role(roles: "Roles", predicate: str, place: int, conf: str, sources: set[str],
+                targets: set[str]) -> None:
+    """File configuration ``conf``, at ``place`` of a certified ``predicate`` fact, among the
+    walk sources or targets (a source is never a target: actions reach it themselves)."""
+    role = roles.places.get((predicate, place))
+    if role == "source":
+        sources.add(conf)
+        targets.discard(conf)
+    elif role == "target" and conf not in sources:
+        targets.add(conf)
 
 
 PREFIX = {"conf": "q", "pose": "p", "path": "t", "traj": "tr", "grasp": "g"}

@@ -7,7 +7,7 @@ import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-from envmanip_tamp.strategies.knowledge import EAGER, PREFIX, Instance, Knowledge
+from envmanip_tamp.strategies.knowledge import GRASP_GROUPED, PREFIX, Instance, Knowledge, assign_role
 from envmanip_tamp.strategies.streams import (
     STREAMS,
     ConfValue,
@@ -23,7 +23,6 @@ MAX_DEPTH = 3
 (stance -> displacement -> release is three)."""
 
 
-
 @dataclass
 class Layer:
     """The optimistic objects of one search: names -> types, facts, numeric facts, and
@@ -34,7 +33,6 @@ class Layer:
     numeric: dict[tuple[str, ...], float] = field(default_factory=dict)
     producer: dict[str, tuple[Instance, int]] = field(default_factory=dict)
     made: dict[tuple, list[str]] = field(default_factory=dict)
-
 
 
 def optimistic_layer(k: Knowledge, level: int) -> Layer:
@@ -64,7 +62,7 @@ def optimistic_layer(k: Knowledge, level: int) -> Layer:
                     continue
                 if pairs is not None and not _adjacent(k.graph, node, inputs, level):
                     continue
-                if decl.name in EAGER:
+                if decl.name in GRASP_GROUPED:
                     # one search covers all of an object's grasps: offer one optimistic stance
                     if inputs[:2] in grouped:
                         continue
@@ -91,12 +89,7 @@ def optimistic_layer(k: Knowledge, level: int) -> Layer:
                     for place, arg in enumerate(fact[1:]):
                         if arg not in names or types.get(arg) != "conf":
                             continue
-                        role = k.roles.places.get((atom.predicate, place))
-                        if role == "source":
-                            sources.add(arg)
-                            targets.discard(arg)
-                        elif role == "target" and arg not in sources:
-                            targets.add(arg)
+                        assign_role(k.roles, atom.predicate, place, arg, sources, targets)
                         proxy = _proxy(k, inputs, position)
                         if proxy is not None:
                             position.setdefault(arg, proxy)

@@ -56,8 +56,6 @@ DISPLACEMENT_MODES = ((True, "full"), (True, None), (False, "lane"), (False, Non
 """Per call of a displacement instance: whether the other objects count as obstacles, and
 which corridor of the walk to the goal the object keeps off: the robot's whole footprint
 (``full``), a lane as wide as the robot is deep (``lane``: it may pass sideways), or none."""
-PRE_GRASP_FIRST = 0.08
-"""The pre-grasp back-off (m) a release tries first when the reach's is not known."""
 
 Context = Mapping[str, Pose2D]
 """Where each movable object stands in the state a stream is evaluated in."""
@@ -142,7 +140,6 @@ class StreamWorld:
     initial: Mapping[str, Pose2D] = field(default_factory=dict)
     releases: dict[tuple[str, Pose2D], PostureSequence] = field(default_factory=dict)
     reaches: dict[tuple[str, Pose2D], tuple[PostureSequence, float]] = field(default_factory=dict)
-    held: dict[tuple[str, Pose2D], np.ndarray] = field(default_factory=dict)
     produced: dict[tuple, list] = field(default_factory=dict)
     _goal_walks: dict[tuple, WalkingPath | None] = field(default_factory=dict)
 
@@ -269,7 +266,6 @@ def whole_body_reach(world: StreamWorld, inputs: Sequence[object], context: Cont
             return Outcome.fail(out.failure, out.detail)
         found = world.reaches[(obj, s.pose)] = out.value
     motion, _ = found
-    world.held[(obj, s.pose)] = np.array(motion.q[-1])
     return Outcome.success((TrajValue(motion, s.pose, obj),))
 
 
@@ -292,9 +288,10 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
     obj, pose, grasp, conf = inputs
     ctx = world.ctx
     s = conf.stance
-    grasp_q = world.held.get((obj, conf.pose)) if s is not None else None
-    if grasp_q is None:
+    reach = world.reaches.get((obj, conf.pose)) if s is not None else None
+    if reach is None:
         return Outcome.fail(Failure.NO_CANDIDATE, "no reach motion known for this stance")
+    grasp_q = np.array(reach[0].q[-1])
     movable = ctx.scene.movable_named(obj)
     against_others, lane = DISPLACEMENT_MODES[min(attempt, len(DISPLACEMENT_MODES) - 1)]
     others = () if against_others else tuple(n for n in context if n != obj)
@@ -307,7 +304,7 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
             corridors.append(Corridor.along(walk, (length, width) if lane == "full" else (length, length)))
     before = [out[0].pose for out in previous]
     releases: dict[Pose2D, PostureSequence] = {}
-    back_offs = _starting_with(world.reaches.get((obj, conf.pose), (None, PRE_GRASP_FIRST))[1])
+    back_offs = _starting_with(reach[1])
 
     def can_release(at: Pose2D) -> bool:
         release = _release_at(ctx, obj, grasp_q, conf.pose, s.targets, pose.pose, at, world.deadline, back_offs)
