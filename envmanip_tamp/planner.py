@@ -48,8 +48,7 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
     seed_ompl(seed)
     search = strategy_named(strategy)
     scene = inputs.scene
-    ctx = PlanningContext.build(scene, seed=seed, progress=progress)
-    ctx.domain = inputs.domain
+    ctx = PlanningContext.build(scene, seed=seed, domain=inputs.domain, progress=progress)
     common = dict(scene=scene.name, domain=inputs.domain.name, strategy=strategy, cost=cost, seed=seed,
                   joint_names=tuple(ctx.robot.joint_names))
     passed: list[object] = []

@@ -52,13 +52,13 @@ class PlanningContext:
     check_plan: Callable[[object], object | None] | None = None
 
     @classmethod
-    def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None,
+    def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None, domain: Domain | None = None,
               progress=None) -> "PlanningContext":
         robot = PinocchioRobot(scene.robot)
         collision = FclCollisionWorld(scene, robot)
         return cls(scene, robot, collision, PyBulletWorld(scene), FclWalkingWorld(collision),
                    WalkingCache(), area or load_or_build(robot, progress=progress),
-                   np.random.default_rng(seed))
+                   np.random.default_rng(seed), domain=domain)
 
     def close(self) -> None:
         self.bullet.close()

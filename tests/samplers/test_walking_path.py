@@ -164,18 +164,25 @@ def test_filtered_validity_agrees_with_the_world(seed):
     assert validity.exact < validity.checks  # the filter decided some
 
 
+def motion_pairs(exact, rng: np.random.Generator, count: int, reach: float):
+    """``count`` random motions (a, b) in the clutter world's floor: ``a`` valid, ``b`` within
+    ``reach`` (m) of it on each axis, any heading."""
+    made = 0
+    while made < count:
+        a = (rng.uniform(0.4, 5.6), rng.uniform(0.4, 3.6), rng.uniform(-math.pi, math.pi))
+        if not exact(*a):
+            continue
+        made += 1
+        yield a, (a[0] + rng.uniform(-reach, reach), a[1] + rng.uniform(-reach, reach),
+                  rng.uniform(-math.pi, math.pi))
+
+
 def test_certified_motions_are_collision_free_everywhere():
     world = clutter_world(4, 14)
     validity = WalkingValidity(world)
     exact = exact_valid(world)
-    rng = np.random.default_rng(4)
-    certified = total = 0
-    while total < 200:
-        a = (rng.uniform(0.4, 5.6), rng.uniform(0.4, 3.6), rng.uniform(-math.pi, math.pi))
-        if not exact(*a):
-            continue
-        b = (a[0] + rng.uniform(-1.5, 1.5), a[1] + rng.uniform(-1.5, 1.5), rng.uniform(-math.pi, math.pi))
-        total += 1
+    certified = 0
+    for a, b in motion_pairs(exact, np.random.default_rng(4), 200, 1.5):
         if validity.motion_certified(a, b):
             certified += 1
             assert all(exact(*p) for p in interpolate_se2(a, b, 0.002, RADIUS))
@@ -188,13 +195,8 @@ def test_motion_check_agrees_with_a_dense_brute_force_check():
     world = clutter_world(3)
     validity = WalkingValidity(world)
     exact = exact_valid(world)
-    rng = np.random.default_rng(3)
     disagree = total = 0
-    while total < 300:
-        a = (rng.uniform(0.4, 5.6), rng.uniform(0.4, 3.6), rng.uniform(-math.pi, math.pi))
-        if not exact(*a):
-            continue
-        b = (a[0] + rng.uniform(-1, 1), a[1] + rng.uniform(-1, 1), rng.uniform(-math.pi, math.pi))
+    for a, b in motion_pairs(exact, np.random.default_rng(3), 300, 1.0):
         brute = all(exact(*p) for p in interpolate_se2(a, b, 0.005, RADIUS))
         disagree += validity.motion_valid(a, b, 0.02) != brute
         total += 1

@@ -13,7 +13,6 @@ from envmanip_tamp.plan.io import read_plan
 from envmanip_tamp.strategies.backtrack import _initial_knowledge
 from envmanip_tamp.strategies.knowledge import GOAL, START, Instance, derive_roles
 from envmanip_tamp.strategies.optimism import optimistic_layer
-from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import STRATEGIES
 from envmanip_tamp.symbolic import parse_domain
 from envmanip_tamp.world.inputs import load_inputs
@@ -34,15 +33,6 @@ def test_roles_say_walks_connect_where_actions_leave_the_robot_to_where_they_nee
     assert roles.places[("displacement", 4)] == "target"
     assert roles.places[("displacement", 5)] == "source"
     assert ("walk-path", 0) not in roles.places
-
-
-@pytest.fixture(scope="module")
-def doorway():
-    inputs = load_inputs(DOMAIN, SCENES / "doorway_chair.yaml")
-    ctx = PlanningContext.build(inputs.scene, seed=0)
-    ctx.domain = inputs.domain
-    yield ctx
-    ctx.close()
 
 
 def test_the_optimistic_layer_offers_one_stance_search_per_object_and_walks_between_its_confs(doorway):

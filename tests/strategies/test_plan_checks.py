@@ -5,22 +5,8 @@ from __future__ import annotations
 
 import time
 
-import pytest
-
 from envmanip_tamp.strategies.backtrack import solve_backtrack
-from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.task_graph import solve_task_graph
-from envmanip_tamp.world.inputs import load_inputs
-from tests.conftest import DOMAIN, SCENES
-
-
-@pytest.fixture()
-def doorway():
-    inputs = load_inputs(DOMAIN, SCENES / "doorway_chair.yaml")
-    ctx = PlanningContext.build(inputs.scene, seed=0)
-    ctx.domain = inputs.domain
-    yield ctx
-    ctx.close()
 
 
 def rejecting(checked: list):
