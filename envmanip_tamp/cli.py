@@ -69,7 +69,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     print(f"{plan.status}: scene '{plan.scene}', strategy {plan.strategy}, cost {plan.cost}, seed {plan.seed}")
     if plan.status == "solved":
         print(f"  displaced: {', '.join(plan.displaced) if plan.displaced else 'nothing'}")
-        print(f"  cost {m.cost:.3f}, walking distance {m.walk_distance:.2f} m, workload {m.workload:.2f}")
+        print(f"  cost {m.cost:.3f}, walking distance {m.walk_distance:.2f} m, workload {m.workload:.2f}"
+              f"{_walk_efficiency(m)}")
     else:
         print(f"  reason: {plan.reason}")
     print(f"  planning time {m.planning_time_s:.2f} s, sampler calls {sum(m.sampler_calls.values())}")
@@ -79,7 +80,15 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if picture is not None:
         render_top_down(inputs.scene, picture, plan=plan if plan.status == "solved" else None)
         print(f"wrote {picture}")
-    return EXIT_OK if plan.status == "solved" else EXIT_NO_PLAN
+    return EXIT_OK if plan.status == "solved" else EXIT_NO_PLAN  # unsolvable, failed, timeout: 1
+
+
+def _walk_efficiency(m) -> str:
+    """``, walk efficiency 1.04 (worst walk 1.12)`` from a plan's metrics ('' if not recorded)."""
+    if m.walk_efficiency is None:
+        return ""
+    worst = "" if m.walk_efficiency_max is None else f" (worst walk {m.walk_efficiency_max:.2f})"
+    return f", walk efficiency {m.walk_efficiency:.2f}{worst}"
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
@@ -175,7 +184,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from envmanip_tamp.bench.results import ResultStore
     from envmanip_tamp.bench.runs import load_scenes, names_from_option, prepare_reachable_areas, run_matrix
     from envmanip_tamp.bench.summary import Ordering
-    from envmanip_tamp.bench.sweep import ShortestWalks, pending_runs, run_sweep
+    from envmanip_tamp.bench.sweep import pending_runs, run_sweep
     from envmanip_tamp.planner import COST_VALUES
     from envmanip_tamp.strategies.registry import STRATEGIES
 
@@ -213,7 +222,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     todo = len(pending_runs(specs, store))
     if bar is not None and todo:
         bar(0, todo)
-    summary = run_sweep(specs, store, executor, walks=ShortestWalks(loaded),
+    summary = run_sweep(specs, store, executor,
                         on_row=None if bar is None else lambda done, total, row: bar(done, total))
     skipped = f", {summary.skipped} already in {out / 'results.json'}" if summary.skipped else ""
     print(f"bench: {summary.describe()}{skipped}, wall time {summary.wall_time_s:.1f} s")

@@ -2,17 +2,20 @@
 
 This is what ``envmanip solve`` calls. Every plan reported ``solved`` has passed the same
 checks as ``envmanip validate``; a plan that fails them is a bug, reported as such, never
-an output.
+an output. A solved plan's metrics then get its walk efficiency (`envmanip_tamp.plan.walk_bound`:
+the distance walked over the summed lower bounds of its walks), measured after planning.
 """
 
 from __future__ import annotations
 
 import logging
 import time
+from dataclasses import replace
 
 from envmanip_tamp.backends.ompl_planning import seed_ompl
 from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.plan.model import Metrics, Plan
+from envmanip_tamp.plan.walk_bound import walk_efficiency
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import strategy as strategy_named
 from envmanip_tamp.world.inputs import Inputs
@@ -33,7 +36,13 @@ class InvalidPlanError(EnvmanipError):
 
 def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: float,
           progress=None) -> Plan:
-    """Plan for ``inputs``; the plan's status is ``solved``, ``unsolvable`` or ``timeout``.
+    """Plan for ``inputs``.
+
+    The plan's status is ``solved``; ``unsolvable`` (proved: the reason states the proof);
+    ``failed`` (the strategy gave up without a proof; the reason says what it tried); or
+    ``timeout``. A solved plan's metrics hold its walk efficiency, computed after
+    validation (not counted in ``planning_time_s``) and cut short, left unrecorded, at
+    `WALK_BOUND_GRACE` past the deadline.
 
     Args:
         strategy: a name in `envmanip_tamp.strategies.registry.STRATEGIES`.
@@ -87,4 +96,24 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
         ctx.close()
     if violation is not None:
         raise InvalidPlanError(f"the {strategy} strategy made a plan that fails validation: {violation}")
-    return plan
+    return _with_walk_efficiency(plan, scene, deadline + WALK_BOUND_GRACE * time_limit_s + 0.2)
+
+
+WALK_BOUND_GRACE = 0.025
+"""The walk bounds may run this fraction of the time limit (plus 0.2 s) past the deadline:
+half of what the contract allows a run beyond its limit."""
+
+
+def _with_walk_efficiency(plan: Plan, scene, deadline: float) -> Plan:
+    """``plan`` with ``walk_bound``, ``walk_efficiency`` and ``walk_efficiency_max`` in its
+    metrics (unchanged if the bounds do not finish by ``deadline``)."""
+    try:
+        walks = walk_efficiency(plan, scene, deadline=deadline)
+    except TimeoutError as stop:
+        log.warning("walk efficiency not recorded: %s", stop)
+        return plan
+    log.info("walk bounds: %.2f m for %.2f m walked in %d walks (%.3f s)", walks.bound_m, walks.walked_m,
+             len(walks.walks), walks.time_s)
+    metrics = replace(plan.metrics, walk_bound=walks.bound_m, walk_efficiency=walks.efficiency,
+                      walk_efficiency_max=walks.worst)
+    return replace(plan, metrics=metrics)

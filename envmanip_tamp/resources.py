@@ -2,7 +2,10 @@
 
 In a source checkout (or an editable install) they are the top-level folders
 ``domains/``, ``geometry/`` and ``scenes/`` next to the package. A wheel installs
-them under ``<prefix>/share/envmanip-tamp/``.
+them under ``<prefix>/share/envmanip-tamp/`` (``[tool.setuptools.data-files]`` in
+``pyproject.toml``). ``geometry/robots/`` holds, beside each built-in robot's description,
+its precomputed reachable area (``hrp2.reachable.npz``, see
+:func:`envmanip_tamp.samplers.reachable_area.shipped_path`).
 """
 
 from __future__ import annotations

@@ -3,13 +3,15 @@
 # Schema (format envmanip-catalogue/1): `scenes` is a list of entries with
 #   scene:       file name in scenes/.
 #   solvable:    true if a plan exists under the model (some strategy can solve it).
-#   strategies:  {STRATEGY: solved | unsolvable} for task-graph and backtrack: the
-#                status `envmanip solve --strategy STRATEGY` must report, under every
-#                cost criterion.
-#   reasons:     (optional) {STRATEGY: tag} for each strategy expected unsolvable; the
-#                plan's `reason` should say this (tags: "no route": no task-graph
-#                route whose displacements are all feasible; "disconnected": start and
-#                goal are not connected even with every movable object removed).
+#   strategies:  {STRATEGY: solved | unsolvable | failed} for task-graph and backtrack:
+#                the status `envmanip solve --strategy STRATEGY` must report, under every
+#                cost criterion (unsolvable: proven; failed: the strategy gives up on a
+#                scene that has a plan, without claiming a proof).
+#   reasons:     (optional) {STRATEGY: tag} for each strategy expected unsolvable or
+#                failed; the plan's `reason` should say this (tags: "every task-graph
+#                route failed": no task-graph route whose displacements are all feasible;
+#                "disconnected": start and goal are not connected even with every
+#                movable object removed).
 #   at_once:     (optional) true if "unsolvable" must come before any manipulation
 #                planning (the connectivity check alone decides it).
 #   expected:    (solvable scenes) {COST: outcome} for the costs distance, workload,
@@ -94,8 +96,8 @@ scenes:
 
   - scene: non_monotone.yaml
     solvable: true
-    strategies: {task-graph: unsolvable, backtrack: solved}
-    reasons: {task-graph: no route}
+    strategies: {task-graph: failed, backtrack: solved}
+    reasons: {task-graph: every task-graph route failed}
     expected:
       distance:
         displaced_set: [chair_1, table_1]

@@ -107,3 +107,55 @@ def test_render_rejects_a_plan_for_another_scene(tmp_path):
     result = run_cli("render", str(FIXTURE_SCENE), "--plan", str(plan), "-o", str(out))
     assert result.returncode == 2 and "elsewhere" in result.stderr
     assert not out.exists()
+
+
+# --- solve: statuses, exit codes and the summary ---------------------------------------------
+
+
+def _plan_returned(monkeypatch, plan) -> None:
+    """Make ``envmanip solve`` return ``plan`` without planning."""
+    monkeypatch.setattr("envmanip_tamp.planner.solve", lambda inputs, **options: plan)
+
+
+def test_a_failed_plan_prints_failed_with_its_reason_writes_the_file_and_exits_1(monkeypatch, tmp_path,
+                                                                                 capsys):
+    from envmanip_tamp.plan import Metrics, Plan, read_plan
+
+    failed = Plan(status="failed", reason="gave up: no skeleton binds within 6 sampler calls per instance",
+                  scene="doorway", domain="envmanip", strategy="backtrack", cost="distance", seed=0,
+                  metrics=Metrics(planning_time_s=1.5, sampler_calls={"walking-path": 3}))
+    _plan_returned(monkeypatch, failed)
+    out = tmp_path / "plan.json"
+    assert main(["solve", str(DOMAIN), str(FIXTURE_SCENE), "--strategy", "backtrack", "-o", str(out)]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "failed: scene 'doorway', strategy backtrack, cost distance, seed 0"
+    assert lines[1] == "  reason: gave up: no skeleton binds within 6 sampler calls per instance"
+    assert read_plan(out) == failed
+
+
+def test_a_solved_plan_prints_its_walk_efficiency_and_worst_walk(monkeypatch, capsys):
+    from dataclasses import replace
+
+    from envmanip_tamp.plan import read_plan
+
+    plan = read_plan(REPO / "tests" / "fixtures" / "plans" / "doorway_solved.json")
+    metrics = replace(plan.metrics, walk_bound=5.0, walk_efficiency=1.04, walk_efficiency_max=1.12)
+    _plan_returned(monkeypatch, replace(plan, metrics=metrics))
+    assert main(["solve", str(DOMAIN), str(FIXTURE_SCENE)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("solved: scene 'doorway'")
+    assert ", walk efficiency 1.04 (worst walk 1.12)\n" in out
+
+
+def test_solve_records_the_walk_efficiency_of_the_plan_it_makes(tmp_path):
+    from envmanip_tamp.plan import read_plan
+
+    out = tmp_path / "plan.json"
+    result = run_cli("solve", str(DOMAIN), str(FIXTURE_SCENE), "-o", str(out))
+    assert result.returncode == 0, result.stderr
+    m = read_plan(out).metrics
+    assert m.walk_bound is not None and 0 < m.walk_bound <= m.walk_distance + 1e-6
+    assert m.walk_efficiency == pytest.approx(m.walk_distance / m.walk_bound, rel=1e-5)
+    assert m.walk_efficiency >= 1.0 - 1e-6 and m.walk_efficiency_max >= 1.0 - 1e-6
+    summary = f"walk efficiency {m.walk_efficiency:.2f} (worst walk {m.walk_efficiency_max:.2f})"
+    assert summary in result.stdout

@@ -5,7 +5,7 @@ seeds, each run in a fresh process, the rows recorded as the runs end, and a rep
 - `worker`: the process of one run.
 - `executors`: where runs execute (local processes, or a Dask cluster), time limits, crashes.
 - `results`: ``results.json`` / ``results.csv`` and the plans, rewritten as each run ends.
-- `sweep`: runs what is not recorded yet (``--resume``) and completes each row.
-- `shortest_walk`: the shortest walk with every movable removed (for the path efficiency).
+- `sweep`: runs what is not recorded yet (``--resume``) and records each row as its run ends
+  (the walk efficiency comes with the plan, `envmanip_tamp.plan.walk_bound`).
 - `summary`, `plots`, `report`: statistics, PNG plots, ``report.md`` and ``report.html``.
 """

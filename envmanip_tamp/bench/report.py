@@ -2,9 +2,9 @@
 
 The markdown links the PNG files next to it; the HTML file is self-contained (the PNGs
 embedded as base64, no script, no external style), so it can be mailed or archived alone.
-Tables: per scene x strategy x cost (success rate, median and min-max of the planning
-time, cost, walking distance, path efficiency, objects displaced), the runs without a
-plan and why, and the samplers' calls and successes per strategy.
+Tables: per scene x strategy x cost (success rate, outcomes, median and min-max of the
+planning time, cost, walking distance, walk efficiency and worst walk, objects displaced),
+the runs without a plan and why, and the samplers' calls and successes per strategy.
 """
 
 from __future__ import annotations
@@ -103,7 +103,8 @@ def results_table(summaries: Sequence[GroupSummary]) -> Table:
         "cost median",
         "cost min–max",
         "walk (m)",
-        "efficiency",
+        "walk efficiency",
+        "worst walk",
         "displaced",
     )
     rows = []
@@ -123,21 +124,22 @@ def results_table(summaries: Sequence[GroupSummary]) -> Table:
                 _number(g.cost_value.median),
                 _range(g.cost_value),
                 _number(g.walk_distance_m.median),
-                _number(g.path_efficiency.median),
+                _number(g.walk_efficiency.median),
+                _number(g.walk_efficiency_max.high),
                 displaced,
             )
         )
-    return Table(headers, tuple(rows), frozenset({1, 4, 5, 7, 8, 9, 10, 11, 12}))
+    return Table(headers, tuple(rows), frozenset({1, 4, 5, 7, 8, 9, 10, 11, 12, 13}))
 
 
 def unsolved_table(rows: Sequence[RunRow], ordering: Ordering) -> Table:
     """The runs without a plan: status and reason."""
-    failed = sorted((r for r in rows if not r.solved), key=lambda r: (ordering.group_key(r), r.seed))
+    unsolved = sorted((r for r in rows if not r.solved), key=lambda r: (ordering.group_key(r), r.seed))
     return Table(
         ("scene", "strategy", "cost", "seed", "status", "time (s)", "reason"),
         tuple(
             (r.scene, r.strategy, r.cost, str(r.seed), r.status, _number(r.planning_time_s), r.reason or "")
-            for r in failed
+            for r in unsolved
         ),
         frozenset({3, 5}),
     )
@@ -225,11 +227,21 @@ NOTES = (
     ("cost", "the plan's cost under its criterion, over the solved runs"),
     ("walk", "the distance walked, approaches and carrying included (median of the solved runs)"),
     (
-        "efficiency",
+        "outcomes",
+        "how many runs ended with each status: unsolvable is proven, failed gave up without a proof",
+    ),
+    (
+        "walk efficiency",
         (
-            "the shortest walk with every movable object removed divided by the walk taken "
-            "(median of the solved runs; 1 means no detour at all)"
+            "the distance walked divided by the summed lower bounds of the plan's walks, each the "
+            "shortest path of the robot's inscribed disc between the walk's end poses among the objects "
+            "where they stand then (median of the solved runs; 1 means every walk is a shortest one)"
         ),
+    ),
+    (
+        "worst walk",
+        "the largest ratio of a single walk's walked length to its bound, walks whose bound is under "
+        "5 cm left out (the worst of the solved runs)",
     ),
     ("displaced", "the objects displaced by most solved runs, in order"),
 )

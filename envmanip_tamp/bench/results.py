@@ -43,8 +43,9 @@ CSV_COLUMNS = (
     "workload",
     "displaced_count",
     "displaced",
-    "shortest_walk_m",
-    "path_efficiency",
+    "walk_bound_m",
+    "walk_efficiency",
+    "walk_efficiency_max",
     "time_limit_s",
     "plan_file",
 )

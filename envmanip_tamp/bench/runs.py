@@ -6,19 +6,18 @@ carries one out in the current process (load the inputs, solve, report), which
 `envmanip_tamp.bench.executors` does in a fresh process per run. Its result is a `RunRow`,
 plus the plan file's text when the planner returned a plan.
 
-Statuses of a row: the plan's (``solved``, ``unsolvable``, ``timeout``), ``timeout`` also
-when the run was killed at its hard time limit, and ``error`` when it raised or its
-process died (``reason`` has the message).
+Statuses of a row: the plan's (``solved``, ``unsolvable`` proven, ``failed`` given up
+without a proof, ``timeout``), ``timeout`` also when the run was killed at its hard time
+limit, and ``error`` when it raised or its process died (``reason`` has the message).
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +25,13 @@ from envmanip_tamp.errors import InputError
 
 log = logging.getLogger(__name__)
 
-RUN_STATUSES = ("solved", "unsolvable", "timeout", "error")
+RUN_STATUSES = ("solved", "unsolvable", "failed", "timeout", "error")
 """A row's status: the plan's status, or ``error`` (the run raised or its process died)."""
+
+LEGACY_FIELDS = ("shortest_walk_m", "path_efficiency")
+"""Fields of rows written by earlier versions, dropped when read back (``--resume``): the
+shortest walk with every movable removed and its ratio to the walk taken, replaced by the
+plan's walk efficiency."""
 
 RunKey = tuple[str, str, str, int]
 """``(scene, strategy, cost, seed)``: what identifies a run within a sweep."""
@@ -181,10 +185,12 @@ class RunRow:
         displaced: each displaced object once per displacement, in order.
         sampler_calls, sampler_successes: per sampler name, calls made and calls that
             returned a value.
-        shortest_walk_m: the scene's shortest walk with every movable removed (m; None if
-            there is none), see `envmanip_tamp.bench.shortest_walk`.
-        path_efficiency: ``shortest_walk_m / walk_distance_m`` of a solved run (1 is a walk
-            as short as in the emptied room), else None.
+        walk_bound_m: the summed lower bounds of the plan's walks (m), see
+            `envmanip_tamp.plan.walk_bound`; None unless solved (and recorded).
+        walk_efficiency: ``walk_distance_m / walk_bound_m`` (>= 1; 1: every walk is a
+            shortest one); None unless solved, or when the bound is 0.
+        walk_efficiency_max: the worst single walk's ratio (walks with a bound under 5 cm
+            left out); None unless solved, or when no walk counts.
         plan_file: the plan's file, relative to the sweep's folder (None if no plan).
     """
 
@@ -205,8 +211,9 @@ class RunRow:
     displaced: tuple[str, ...] = ()
     sampler_calls: Counts = ()
     sampler_successes: Counts = ()
-    shortest_walk_m: float | None = None
-    path_efficiency: float | None = None
+    walk_bound_m: float | None = None
+    walk_efficiency: float | None = None
+    walk_efficiency_max: float | None = None
     plan_file: str | None = None
 
     def __post_init__(self) -> None:
@@ -234,12 +241,13 @@ class RunRow:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RunRow:
-        """The row of `to_dict`; raises KeyError, TypeError or ValueError on a bad one."""
+        """The row of `to_dict` (`LEGACY_FIELDS` dropped); raises KeyError, TypeError or
+        ValueError on a bad one."""
         names = {f.name for f in fields(cls)}
-        unknown = set(data) - names
+        values = {k: v for k, v in data.items() if k not in LEGACY_FIELDS}
+        unknown = set(values) - names
         if unknown:
             raise ValueError(f"unknown fields {sorted(unknown)}")
-        values = dict(data)
         values["sampler_calls"] = _counts(values.get("sampler_calls") or {})
         values["sampler_successes"] = _counts(values.get("sampler_successes") or {})
         return cls(**values)
@@ -293,6 +301,9 @@ def plan_row(spec: RunSpec, plan, run_time_s: float) -> RunRow:
         displaced=plan.displaced,
         sampler_calls=m.sampler_calls,
         sampler_successes=m.sampler_successes,
+        walk_bound_m=m.walk_bound,
+        walk_efficiency=m.walk_efficiency,
+        walk_efficiency_max=m.walk_efficiency_max,
     )
 
 
@@ -325,17 +336,6 @@ def error_message(exc: BaseException) -> str:
     """``Type: message`` on one line."""
     text = " ".join(str(exc).split())
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
-def with_shortest_walk(row: RunRow, shortest_walk_m: float | None) -> RunRow:
-    """``row`` with the scene's shortest walk and, if solved, its path efficiency."""
-    efficiency = None
-    walked = row.walk_distance_m
-    if row.solved and shortest_walk_m is not None and walked is not None and walked > 0:
-        efficiency = shortest_walk_m / walked
-    if efficiency is not None and not math.isfinite(efficiency):
-        efficiency = None
-    return replace(row, shortest_walk_m=shortest_walk_m, path_efficiency=efficiency)
 
 
 def prepare_reachable_areas(scenes: Iterable, progress=None) -> None:

@@ -1,9 +1,10 @@
 """Statistics over a sweep's rows, for the report's tables and plots (no files, no drawing).
 
-Rows are grouped by scene x strategy x cost. Per group: the runs, the share solved, the
-planning time of every run (median, min and max; a run without a plan counts with the
-time it took to say so), and over the solved runs the cost, the walking distance, the
-path efficiency and the objects displaced.
+Rows are grouped by scene x strategy x cost. Per group: the runs, the share solved, how
+many ended with each status (``unsolvable`` and ``failed`` apart), the planning time of
+every run (median, min and max; a run without a plan counts with the time it took to say
+so), and over the solved runs the cost, the walking distance, the walk efficiency (walked
+over the walks' lower bounds), its worst single walk and the objects displaced.
 """
 
 from __future__ import annotations
@@ -73,7 +74,8 @@ class GroupSummary:
         runs: its rows; solved: how many are solved.
         statuses: how many rows have each status (statuses in `RUN_STATUSES` order).
         time_s: planning time of every run (s).
-        cost_value, walk_distance_m, path_efficiency: over the solved runs.
+        cost_value, walk_distance_m, walk_efficiency: over the solved runs.
+        walk_efficiency_max: the worst single walk's ratio of each solved run.
         displaced: the objects displaced by most solved runs (their sequence), or None.
     """
 
@@ -87,7 +89,8 @@ class GroupSummary:
     time_s: Spread
     cost_value: Spread
     walk_distance_m: Spread
-    path_efficiency: Spread
+    walk_efficiency: Spread
+    walk_efficiency_max: Spread
     displaced: tuple[str, ...] | None
 
     @property
@@ -118,7 +121,8 @@ def summarise(rows: Sequence[RunRow], ordering: Ordering) -> list[GroupSummary]:
                 time_s=Spread.of(r.planning_time_s for r in members),
                 cost_value=Spread.of(r.cost_value for r in solved),
                 walk_distance_m=Spread.of(r.walk_distance_m for r in solved),
-                path_efficiency=Spread.of(r.path_efficiency for r in solved),
+                walk_efficiency=Spread.of(r.walk_efficiency for r in solved),
+                walk_efficiency_max=Spread.of(r.walk_efficiency_max for r in solved),
                 displaced=common[0][0] if common else None,
             )
         )

@@ -57,6 +57,9 @@ PLAN_KEYS = (
     "steps",
 )
 """The plan file's keys, in the order they are written."""
+WALK_BOUND_KEYS = ("walk_bound", "walk_efficiency", "walk_efficiency_max")
+"""Optional keys of ``metrics`` (`envmanip_tamp.plan.walk_bound`), written together when
+recorded, each a number or null; plans written before them load without them."""
 
 # --- writing --------------------------------------------------------------------
 
@@ -124,6 +127,8 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     }
     if m.sampler_successes:  # absent when not recorded, so older plans write back unchanged
         out["metrics"]["sampler_successes"] = dict(m.sampler_successes)
+    if any(getattr(m, key) is not None for key in WALK_BOUND_KEYS):  # likewise
+        out["metrics"].update({key: _optional_number(getattr(m, key)) for key in WALK_BOUND_KEYS})
     if plan.solved:
         out["steps"] = [_step_to_dict(s) for s in plan.steps]
     return out
@@ -344,7 +349,7 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
         return None
     r = reader.child("metrics", data)
     r.check_keys((), ["cost", "walk_distance", "workload", "planning_time_s", "sampler_calls",
-                      "sampler_successes"])
+                      "sampler_successes", *WALK_BOUND_KEYS])
     values: dict[str, float | None] = {}
     ok = True
     for key in ("cost", "walk_distance", "workload"):
@@ -367,6 +372,13 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
             else:
                 calls[str(name)] = count
     successes = _read_successes(r, calls) if "sampler_successes" in r.data else {}
+    walks: dict[str, float | None] = {}
+    for key in WALK_BOUND_KEYS:  # optional; null (or absent): not recorded, or no ratio
+        if r.data.get(key) is None:
+            walks[key] = None
+            continue
+        walks[key] = r.number(key, minimum=0.0) if key == "walk_bound" else r.number(key, positive=True)
+        ok = ok and walks[key] is not None
     if not ok or time is None or calls_data is None or successes is None:
         return None
     return Metrics(
@@ -376,6 +388,7 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
         planning_time_s=time,
         sampler_calls=calls,
         sampler_successes=successes,
+        **walks,
     )
 
 

@@ -22,9 +22,11 @@ from types import MappingProxyType
 from typing import ClassVar
 
 PLAN_FORMAT = "envmanip-plan/1"
-STATUSES = ("solved", "unsolvable", "timeout")
+STATUSES = ("solved", "unsolvable", "failed", "timeout")
 """``solved``: the plan has steps; ``unsolvable``: proved that none exists under the
-model (``reason`` says why); ``timeout``: the time limit ran out first."""
+model (``reason`` states the proof); ``failed``: the strategy gave up without a proof
+(``reason`` says what it tried); ``timeout``: the time limit ran out first. Only a solved
+plan has steps; every other status needs a ``reason``."""
 
 Waypoint = tuple[float, float, float]
 BasePath = tuple[Waypoint, ...]
@@ -213,6 +215,14 @@ class Metrics:
         sampler_successes: calls that returned a value, per sampler name, kept in name
             order; each name is one of ``sampler_calls`` and counts at most its calls.
             Empty when not recorded (plans written before it existed).
+        walk_bound: the summed lower bounds of the plan's walks, m (the shortest path of
+            the robot's inscribed disc between each walk's end poses among the objects
+            where they stand then, `envmanip_tamp.plan.walk_bound`); None if not recorded.
+        walk_efficiency: ``walk_distance / walk_bound`` (>= 1; 1 when every walk is a
+            shortest one); None if not recorded or the bound is 0.
+        walk_efficiency_max: the worst single walk's walked length over its bound, walks
+            whose bound is under `envmanip_tamp.plan.walk_bound.MIN_BOUND_M` left out;
+            None if not recorded or no walk counts.
     """
 
     cost: float | None = None
@@ -221,10 +231,22 @@ class Metrics:
     planning_time_s: float = 0.0
     sampler_calls: Mapping[str, int] = field(default_factory=dict)
     sampler_successes: Mapping[str, int] = field(default_factory=dict)
+    walk_bound: float | None = None
+    walk_efficiency: float | None = None
+    walk_efficiency_max: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("cost", "walk_distance", "workload"):
             _set(self, name, _optional_finite(getattr(self, name), f"metrics.{name}"))
+        bound = _optional_finite(self.walk_bound, "metrics.walk_bound")
+        if bound is not None and bound < 0:
+            raise ValueError(f"metrics.walk_bound: expected metres >= 0, got {bound!r}")
+        _set(self, "walk_bound", bound)
+        for name in ("walk_efficiency", "walk_efficiency_max"):
+            ratio = _optional_finite(getattr(self, name), f"metrics.{name}")
+            if ratio is not None and ratio <= 0:
+                raise ValueError(f"metrics.{name}: expected a ratio > 0, got {ratio!r}")
+            _set(self, name, ratio)
         time = _optional_finite(self.planning_time_s, "metrics.planning_time_s")
         if time is None or time < 0:
             raise ValueError(f"metrics.planning_time_s: expected seconds >= 0, got {self.planning_time_s!r}")
@@ -256,6 +278,9 @@ class Metrics:
                 self.planning_time_s,
                 tuple(self.sampler_calls.items()),
                 tuple(self.sampler_successes.items()),
+                self.walk_bound,
+                self.walk_efficiency,
+                self.walk_efficiency_max,
             )
         )
 

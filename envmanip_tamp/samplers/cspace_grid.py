@@ -323,22 +323,9 @@ def build_grid(
     walking paths whose clearance is at least `ConfigurationGrid.clearance`
     (half a cell diagonal plus the footprint's half diagonal times half a bin).
     """
-    if mode not in GRID_MODES:
-        raise ValueError(f"unknown grid mode {mode!r}; known: {', '.join(GRID_MODES)}")
     length, width = footprint
-    half_diag = spec.resolution * math.sqrt(2.0) / 2.0
+    obstacle_inflate, foot_inflate, guaranteed = grid_inflation(spec, footprint, mode, clearance)
     foot_radius = math.hypot(length, width) / 2.0
-    if mode == "conservative":
-        # obstacles between cell centres (+half_diag), the sweep of a move to a
-        # neighbour (+half_diag), the rotation between sampled headings of a bin
-        sample_gap = spec.heading_step / (BIN_SAMPLES - 1)
-        obstacle_inflate = half_diag
-        foot_inflate = 2.0 * half_diag + foot_radius * sample_gap / 2.0 + clearance
-        guaranteed = clearance
-    else:
-        obstacle_inflate = 0.0
-        foot_inflate = 0.0
-        guaranteed = half_diag + foot_radius * spec.heading_step / 2.0
     nx, ny = spec.shape
     i0, i1, j0, j1 = window if window is not None else (0, nx, 0, ny)
     i0, i1, j0, j1 = max(i0, 0), min(i1, nx), max(j0, 0), min(j1, ny)
@@ -373,6 +360,30 @@ def build_grid(
     upper = (lower[0] + (wx - 0.5) * spec.resolution, lower[1] + (wy - 0.5) * spec.resolution)
     sub = GridSpec(spec.resolution, spec.headings, lower, upper)
     return ConfigurationGrid(sub, free, mode, guaranteed, (i0 > 0, i1 < nx, j0 > 0, j1 < ny))
+
+
+def grid_inflation(spec: GridSpec, footprint: tuple[float, float], mode: str,
+                   clearance: float = 0.0) -> tuple[float, float, float]:
+    """How `build_grid` inflates in ``mode``: the obstacles' inflation (m), the footprint's
+    inflation (m), and the clearance (m) the grid then guarantees (conservative: every grid
+    path keeps it) or is complete for (optimistic)."""
+    if mode not in GRID_MODES:
+        raise ValueError(f"unknown grid mode {mode!r}; known: {', '.join(GRID_MODES)}")
+    half_diag = spec.resolution * math.sqrt(2.0) / 2.0
+    foot_radius = math.hypot(*footprint) / 2.0
+    if mode == "conservative":
+        # obstacles between cell centres (+half_diag), the sweep of a move to a
+        # neighbour (+half_diag), the rotation between sampled headings of a bin
+        sample_gap = spec.heading_step / (BIN_SAMPLES - 1)
+        return half_diag, 2.0 * half_diag + foot_radius * sample_gap / 2.0 + clearance, clearance
+    return 0.0, 0.0, half_diag + foot_radius * spec.heading_step / 2.0
+
+
+def footprint_kernel(footprint: tuple[float, float], spec: GridSpec, h: int, inflate: float,
+                     union_over_bin: bool) -> np.ndarray:
+    """The (2n+1, 2n+1) boolean raster of the footprint at heading bin ``h`` around the
+    origin cell (see `build_grid`; memoised, read-only)."""
+    return _footprint_kernel(float(footprint[0]), float(footprint[1]), spec, h, inflate, union_over_bin)
 
 
 def window_around(spec: GridSpec, x: float, y: float, half_size: float) -> tuple[int, int, int, int]:

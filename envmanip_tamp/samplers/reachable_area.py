@@ -23,9 +23,12 @@ worker processes when two cores are available; the result does not depend on it.
 posture that reached each cell is kept, so that the IK sampler can start next to its answer
 (:meth:`ReachableArea.posture`, :func:`~envmanip_tamp.samplers.whole_body_ik.seed_from_area`).
 
-The result is cached as ``.npz`` under :func:`default_cache_dir`, keyed by a sha256 of the
-robot description file, the URDF, the grid, the map's IK settings and
-:data:`ALGORITHM_VERSION`, written atomically; loading it takes milliseconds.
+A map is keyed by a sha256 of the robot description file, the URDF, the grid, the map's IK
+settings and :data:`ALGORITHM_VERSION` (:func:`cache_key`). :func:`load_or_build` takes it
+from the cache (``.npz`` under :func:`default_cache_dir`), else from the file shipped beside
+the robot's description (:func:`shipped_path`; the built-in hrp2 has one, written by
+``tools/build_reachable_area.py --ship``), else builds it and caches it (written
+atomically). A file whose key is not the robot's is never used; loading takes milliseconds.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import multiprocessing
 import os
 import threading
 import zipfile
+import zlib
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -486,7 +490,7 @@ def _worker_build(source: str, root: str, hand: str, grid: GridSpec, region: Reg
                           None if queue is None else queue.put, region)
 
 
-# --- the cache -----------------------------------------------------------------------------
+# --- the cache and the shipped map ---------------------------------------------------------
 
 def cache_key(description: RobotDescription, grid: GridSpec) -> str:
     """sha256 (hex) of the description file, the URDF, the grid, the map's IK settings and
@@ -519,30 +523,58 @@ def cache_path(description: RobotDescription, grid: GridSpec,
     return folder / f"reachable-{description.name}-{cache_key(description, grid)[:20]}.npz"
 
 
-def save_reachable_area(area: ReachableArea, path: Path) -> None:
-    """Write ``area`` to ``path`` (.npz) atomically, creating the folder."""
+def shipped_path(description: RobotDescription) -> Path:
+    """Where a robot's map ships: beside its description file (``hrp2.yaml`` ->
+    ``hrp2.reachable.npz``), written by ``tools/build_reachable_area.py --ship``. It is used
+    only while its key matches the robot's files (:func:`cache_key`)."""
+    source = Path(description.source)
+    return source.with_name(f"{source.stem}.reachable.npz")
+
+
+Mirror = tuple[np.ndarray, np.ndarray]
+"""``(partner, sign)`` of :func:`mirror_joints`."""
+
+
+def save_reachable_area(area: ReachableArea, path: Path, *, mirror: Mirror | None = None) -> None:
+    """Write ``area`` to ``path`` (.npz) atomically, creating the folder.
+
+    The file is a function of the map alone (fixed member order and timestamps): the same
+    map gives the same bytes. Each hand's cells are packed bits; its postures are stored
+    losslessly, column by column, as byte planes of the float32 bits' differences from the
+    previous cell's. With ``mirror`` (the robot's :func:`mirror_joints`), a left hand whose
+    map and postures are exactly the mirror image of the right one's is stored as such.
+    """
+    grid = area.grid
+    members: dict[str, np.ndarray] = {
+        "key": np.array(area.robot_hash),
+        "robot": np.array(area.robot_name),
+        "version": np.array(ALGORITHM_VERSION),
+        "ranges": np.array([grid.x, grid.y, grid.z], dtype=float),
+        "step": np.array(grid.step),
+        "hands": np.array(list(area.maps)),
+    }
+    for hand, cells in area.maps.items():
+        members[f"map_{hand}"] = np.packbits(cells, axis=None)
+    if area.postures is not None:
+        mirrored = (mirror is not None and set(area.maps) == set(SIDES)
+                    and np.array_equal(area.maps["left"], area.maps["right"][:, ::-1, :])
+                    and np.array_equal(_mirror_postures(area.maps, area.postures["right"], *mirror),
+                                       area.postures["left"], equal_nan=True))
+        for hand, table in area.postures.items():
+            if mirrored and hand == "left":
+                members["mirror_left"] = np.array("right")
+                members["mirror_partner"] = np.asarray(mirror[0], dtype=np.int64)
+                members["mirror_sign"] = np.asarray(mirror[1], dtype=np.float64)
+            else:
+                members[f"postures_{hand}_planes"] = _encode_postures(table)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    buffer = io.BytesIO()
-    grid = area.grid
-    np.savez_compressed(
-        buffer,
-        key=np.array(area.robot_hash),
-        robot=np.array(area.robot_name),
-        version=np.array(ALGORITHM_VERSION),
-        ranges=np.array([grid.x, grid.y, grid.z], dtype=float),
-        step=np.array(grid.step),
-        hands=np.array(list(area.maps)),
-        **{f"map_{hand}": np.packbits(cells, axis=None) for hand, cells in area.maps.items()},
-        **({} if area.postures is None else
-           {f"postures_{hand}": table for hand, table in area.postures.items()}),
-    )
-    write_atomic(path, buffer.getvalue())
+    write_atomic(path, _npz_bytes(members))
 
 
 def load_reachable_area(path: Path, expected_key: str | None = None) -> ReachableArea | None:
-    """The map stored at ``path``; ``None`` if there is none, it cannot be read, or its key
-    differs from ``expected_key``."""
+    """The map stored at ``path``; ``None`` if there is none, it cannot be read (truncated,
+    corrupt, another format), or its key differs from ``expected_key``."""
     try:
         with np.load(Path(path), allow_pickle=False) as data:
             key = str(data["key"])
@@ -557,31 +589,88 @@ def load_reachable_area(path: Path, expected_key: str | None = None) -> Reachabl
             hands = [str(hand) for hand in data["hands"]]
             maps = {hand: np.unpackbits(data[f"map_{hand}"], count=size).astype(bool)
                     .reshape(grid.shape) for hand in hands}
-            postures = None
-            if all(f"postures_{hand}" in data for hand in hands):
-                postures = {hand: data[f"postures_{hand}"] for hand in hands}
-            return ReachableArea(grid, maps, key, str(data["robot"]), postures)
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError):
+            postures: dict[str, np.ndarray] = {}
+            for hand in hands:
+                if f"postures_{hand}_planes" in data:
+                    postures[hand] = _decode_postures(data[f"postures_{hand}_planes"])
+                elif f"postures_{hand}" in data:  # the plain float32 table of earlier files
+                    postures[hand] = data[f"postures_{hand}"]
+            if "mirror_left" in data and "right" in postures:
+                if not np.array_equal(maps["left"], maps["right"][:, ::-1, :]):
+                    return None
+                postures["left"] = _mirror_postures(maps, postures["right"],
+                                                    data["mirror_partner"], data["mirror_sign"])
+            return ReachableArea(grid, maps, key, str(data["robot"]),
+                                 postures if set(postures) == set(hands) else None)
+    except (OSError, EOFError, KeyError, IndexError, TypeError, ValueError,
+            zipfile.BadZipFile, zlib.error):
         return None
 
 
 def load_or_build(robot: PinocchioRobot, cache_dir: Path | None = None,
                   progress: Progress | None = None, *, grid: GridSpec | None = None,
                   workers: int | None = None) -> ReachableArea:
-    """The cached reachable area of ``robot``, built (and cached) on first use.
+    """The reachable area of ``robot``: the one in the cache if there is one, else the one
+    shipped beside the robot's description (:func:`shipped_path`), else built and cached.
 
-    cache_dir: default :func:`default_cache_dir`. progress: see
+    Either file is used only if its key is the robot's (:func:`cache_key`); one that is
+    unreadable is passed over. cache_dir: default :func:`default_cache_dir`. progress: see
     :func:`build_reachable_area`, called only when building.
     """
     grid = grid if grid is not None else GridSpec()
     key = cache_key(robot.description, grid)
     path = cache_path(robot.description, grid, cache_dir)
-    area = load_reachable_area(path, key)
-    if area is not None:
-        return area
+    for source in (path, shipped_path(robot.description)):
+        area = load_reachable_area(source, key)
+        if area is not None:
+            return area
     area = build_reachable_area(robot, grid=grid, progress=progress, workers=workers)
-    save_reachable_area(area, path)
+    save_reachable_area(area, path, mirror=mirror_joints(robot))
     return area
+
+
+def _encode_postures(table: np.ndarray) -> np.ndarray:
+    """(cells, nq) float32 -> uint8 (4, nq, cells): per joint, the bits' differences (mod
+    2**32) from the previous cell's, as little-endian byte planes (which deflate well)."""
+    bits = np.ascontiguousarray(np.asarray(table, dtype=np.float32).T).view(np.uint32)
+    delta = bits.copy()
+    delta[:, 1:] -= bits[:, :-1]
+    planes = delta.astype("<u4").view(np.uint8).reshape(delta.shape + (4,))
+    return np.ascontiguousarray(planes.transpose(2, 0, 1))
+
+
+def _decode_postures(planes: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`_encode_postures`."""
+    if planes.dtype != np.uint8 or planes.ndim != 3 or planes.shape[0] != 4:
+        raise ValueError(f"posture planes: expected uint8 (4, nq, cells), got {planes.shape}")
+    delta = planes[0].astype(np.uint32)
+    for byte in (1, 2, 3):
+        delta |= planes[byte].astype(np.uint32) << np.uint32(8 * byte)
+    bits = np.cumsum(delta, axis=1, dtype=np.uint32)
+    return np.ascontiguousarray(bits.view(np.float32).T)
+
+
+def _mirror_postures(maps: Mapping[str, np.ndarray], right: np.ndarray, partner: np.ndarray,
+                     sign: np.ndarray) -> np.ndarray:
+    """The left hand's posture table mirrored from the right one's, as the build makes it:
+    the left cell (i, j, k) takes the image of the right cell (i, ny - 1 - j, k)'s posture."""
+    rank = np.cumsum(maps["right"].ravel(), dtype=np.int64).reshape(maps["right"].shape) - 1
+    return mirror_configurations(right[rank[:, ::-1, :][maps["left"]]], partner, sign)
+
+
+def _npz_bytes(members: Mapping[str, np.ndarray]) -> bytes:
+    """An .npz archive (deflated) of ``members``, byte for byte the same for the same arrays."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        for name, value in members.items():
+            array = io.BytesIO()
+            np.lib.format.write_array(array, np.asanyarray(value), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.create_system = 3
+            info.external_attr = 0o644 << 16
+            archive.writestr(info, array.getvalue(), compresslevel=9)
+    return buffer.getvalue()
 
 
 # --- drawing -------------------------------------------------------------------------------

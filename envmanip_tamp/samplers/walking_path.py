@@ -32,6 +32,7 @@ differ from another, when it cuts planning short.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Callable, Collection, Sequence
@@ -39,9 +40,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envmanip_tamp.backends.ompl_planning import plan_se2
+from envmanip_tamp.backends.ompl_planning import SE2_PLANNERS, plan_se2
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome, TimeLimitReached
 from envmanip_tamp.samplers.cspace_grid import ConfigurationGrid, GridSpec, build_grid, window_around
+from envmanip_tamp.samplers.walking_lattice import (
+    EXACT_EXPANSIONS,
+    LATTICE_HEADINGS,
+    LATTICE_RESOLUTION,
+    lattice_walk,
+    merge_runs,
+)
+from envmanip_tamp.samplers.walking_lattice_grid import IncrementalGrid
 from envmanip_tamp.samplers.walking_world import (
     CHECK_STEP,
     FclWalkingWorld,
@@ -49,6 +58,7 @@ from envmanip_tamp.samplers.walking_world import (
     WalkingCache,
     WalkingValidity,
     WalkingWorld,
+    disk_reachability,
 )
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
@@ -57,6 +67,8 @@ __all__ = [
     "WalkingPath", "WalkingValidity", "WalkingWorld", "check_path", "densify", "path_exists_proof",
     "pulled_taut", "sample_walking_path",
 ]
+
+log = logging.getLogger(__name__)
 
 PROOF_RESOLUTION = 0.02
 """Cell size (m) of the complete check's grid."""
@@ -474,8 +486,75 @@ def _cached_proof(world: WalkingWorld, start: Pose2D, region: GoalRegion, ignore
 
 # --- the sampler --------------------------------------------------------------------------
 
+LATTICE = "lattice"
+"""The walking planner on the configuration lattice (`envmanip_tamp.samplers.walking_lattice`)."""
+
+
+def walk_planners() -> tuple[str, ...]:
+    """The walking planners `sample_walking_path` knows: the lattice, then OMPL's SE(2) planners."""
+    return (LATTICE, *sorted(SE2_PLANNERS))
+
+
+@dataclass(frozen=True, slots=True)
+class _LatticeFound:
+    path: np.ndarray | None
+    how: str
+    stopped: bool = False
+
+
+def _lattice_walk(world: WalkingWorld, start: Pose2D, goals: Sequence[Pose2D], validity: WalkingValidity,
+                  cache: WalkingCache | None, budget: Budget, ignore: frozenset[str], exact: bool) -> _LatticeFound:
+    """The shortest lattice path (``exact``: narrow passages checked exactly), merged and pulled
+    taut, certified; or why there is none."""
+    spec = GridSpec(LATTICE_RESOLUTION, LATTICE_HEADINGS, *map(tuple, world.bounds))
+    lattice = (cache.lattice(world, spec, deadline=budget.stop_at) if cache is not None else
+               IncrementalGrid(spec, world.footprint, world.fixed_footprints(), world.movable_footprints(),
+                               deadline=budget.stop_at))
+    deadline = budget.deadline()
+    present = world.movable_footprints(ignore=ignore)
+
+    def certified(a: Pose2D, b: Pose2D) -> bool:
+        return validity.motion_certified(a.as_tuple(), b.as_tuple())
+
+    def sampled(a: Pose2D, b: Pose2D) -> bool:
+        return validity.motion_valid(a.as_tuple(), b.as_tuple())
+
+    # the exact search checks its moves by samples first (mostly decided by the clearance field,
+    # cheap); only if the path it finds fails certification is it searched again certifying each
+    # move (a sampled move may graze an obstacle between its samples)
+    tiers = (sampled, certified) if exact else (certified,)
+    what = "no search"
+    for joins in tiers:
+        found = lattice_walk(lattice, present, start, goals, joins=joins, deadline=deadline,
+                             field=validity.filter.field if exact else None,
+                             radius=min(world.footprint) / 2.0 - world.tolerance,
+                             max_expansions=EXACT_EXPANSIONS if exact else None)
+        what = f"{found.expansions} expansions on {found.scope}"
+        if found.path is None:
+            return _LatticeFound(None, f"no lattice path ({what})", found.stopped)
+        merged = merge_runs(found.path)
+        for path, how in ((smoothed(validity, merged), "smoothed"), (merged, "as searched")):
+            if validity.path_certified(path):
+                return _LatticeFound(path, f"shortest lattice path, {how} ({what})")
+    return _LatticeFound(None, f"the lattice path failed certification ({what})")
+
+
 PULL_TRIES = 8
 """Farther waypoints tried per waypoint when a certified path is pulled taut."""
+
+
+SMOOTHING_STEPS = (0.25, 0.10)
+"""Spacing (m) of the points a pulled-taut path is resampled at before each further pull."""
+
+
+def smoothed(validity: WalkingValidity, path: np.ndarray) -> np.ndarray:
+    """A certified ``path`` pulled taut (`pulled_taut`), then resampled every
+    `SMOOTHING_STEPS` metres and pulled taut again, so that corners are cut between waypoints
+    too (a lattice path's corners lie on cell centres). Certified, never longer, deterministic."""
+    out = pulled_taut(validity, path)
+    for step in SMOOTHING_STEPS:
+        out = pulled_taut(validity, densify(out, step_m=step, radius_m=0.0))
+    return out
 
 
 def pulled_taut(validity: WalkingValidity, path: np.ndarray) -> np.ndarray:
@@ -505,7 +584,7 @@ def sample_walking_path(
     rng: np.random.Generator,
     budget: Budget = WALKING_BUDGET,
     ignore: Collection[str] = (),
-    planner: str = "rrtconnect",
+    planner: str = LATTICE,
     cache: WalkingCache | None = None,
     prove: bool = True,
     step_m: float = CHECK_STEP,
@@ -518,7 +597,9 @@ def sample_walking_path(
         rng: draws the goal poses tried in a goal region.
         budget: ``attempts`` planner runs at most (see `FIRST_ATTEMPT_CHECKS`); ``time_s``
             wall-clock seconds for planning (the complete check, when it runs, comes on top).
-        planner: a name in `envmanip_tamp.backends.ompl_planning.SE2_PLANNERS`.
+        planner: `LATTICE` (the shortest path on the configuration lattice; where the lattice
+            has none and the complete check does not rule a walk out, RRT-Connect looks for
+            it), or a name in `envmanip_tamp.backends.ompl_planning.SE2_PLANNERS`.
         cache: clearance fields and grids shared between calls (see `WalkingCache`).
         prove: run the complete check when planning fails.
         step_m: the planner's motion check step (m, SE(2) distance); the returned path is
@@ -582,6 +663,29 @@ def _sample_walking_path(world: WalkingWorld, start: Pose2D, goal: Goal, *, rng:
             return done(straight, "straight walk")
 
     proof = cached
+    if planner == LATTICE:
+        # the conservative lattice; if it holds no path on the whole floor, the complete check says
+        # whether any walk can exist; if it does not rule one out, the lattice with the passages
+        # the conservative grid closes checked exactly; then RRT-Connect
+        for exact in (False, True):
+            found = _lattice_walk(world, start, goals, validity, cache, budget, ignore, exact)
+            if found.path is not None:
+                return done(found.path, found.how)
+            log.debug("walk %s -> %s: %s", start, goals[0], found.how)
+            if budget.expired():
+                return failed(Failure.BUDGET, f"time limit reached while searching the walking lattice ({found.how})")
+            if found.stopped and time.perf_counter() >= deadline:
+                return failed(Failure.NO_PATH, f"the walking lattice ran out of its budget ({found.how})")
+            if prove and not exact and not any(map(disk_reachability(world, start, ignore=ignore, cache=cache),
+                                                   goals)):
+                return failed(Failure.PROVEN_NO_PATH,
+                              f"no walking path exists: the disc inscribed in the robot's footprint "
+                              f"(radius {min(world.footprint) / 2.0:g} m) cannot get from the start to the goal")
+            if prove and proof is None:
+                proof = prove_now()
+                if proof.no_path:
+                    return failed(Failure.PROVEN_NO_PATH, proof.detail)
+        planner = "rrtconnect"
     resolution = step_m
     goal_list = [g.as_tuple() for g in goals]
     validity.exempt = ((start.x, start.y), *((g.x, g.y) for g in goals))

@@ -26,6 +26,7 @@ from envmanip_tamp.samplers.cspace_grid import (
     build_clearance_field,
     build_grid,
 )
+from envmanip_tamp.samplers.walking_lattice_grid import IncrementalGrid
 from envmanip_tamp.world.footprint import Footprint, overlaps, separation
 from envmanip_tamp.world.shapes import Pose2D
 
@@ -65,6 +66,10 @@ class WalkingWorld(Protocol):
 
     def obstacle_footprints(self, *, ignore: Collection[str] = ()) -> list[Footprint]: ...
 
+    def fixed_footprints(self) -> list[Footprint]: ...
+
+    def movable_footprints(self, *, ignore: Collection[str] = ()) -> dict[str, Footprint]: ...
+
 
 class FclWalkingWorld:
     """`WalkingWorld` over an `envmanip_tamp.backends.fcl_collision.FclCollisionWorld`: its
@@ -94,6 +99,17 @@ class FclWalkingWorld:
 
     def footprint_clearance(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> float:
         return self.world.footprint_clearance(pose, ignore=ignore)
+
+    def fixed_footprints(self) -> list[Footprint]:
+        """The footprints of the fixed geometry (they never move)."""
+        return list(self._fixed)
+
+    def movable_footprints(self, *, ignore: Collection[str] = ()) -> dict[str, Footprint]:
+        """The footprints of the movable objects present (not absent, not ignored) where they
+        stand now, by name."""
+        skip = set(ignore) | set(self.world.absent)
+        return {name: Footprint.of_shape(shape, self.world.object_pose(name))
+                for name, shape in self._movable.items() if name not in skip}
 
     def obstacle_footprints(self, *, ignore: Collection[str] = ()) -> list[Footprint]:
         skip = set(ignore) | set(self.world.absent)
@@ -164,6 +180,13 @@ class FootprintWalkingWorld:
             best = min(best, separation(robot, fp))
         return best
 
+    def fixed_footprints(self) -> list[Footprint]:
+        """None: every obstacle of this world counts as movable."""
+        return []
+
+    def movable_footprints(self, *, ignore: Collection[str] = ()) -> dict[str, Footprint]:
+        return {name: fp for name, fp in self.obstacles.items() if name not in ignore}
+
     def obstacle_footprints(self, *, ignore: Collection[str] = ()) -> list[Footprint]:
         return [fp for name, fp in self.obstacles.items() if name not in ignore]
 
@@ -202,6 +225,7 @@ class WalkingCache:
         self._patches: dict = {}
         self.max_fields, self.max_grids, self.max_patches = max_fields, max_grids, max_patches
         self.max_field_bytes, self.max_grid_bytes = max_field_bytes, max_grid_bytes
+        self._lattice: tuple[tuple, IncrementalGrid] | None = None
 
     @staticmethod
     def _get(store: OrderedDict, key: tuple, make: Callable[[], object], limit: int, max_bytes: int):
@@ -226,8 +250,9 @@ class WalkingCache:
             total -= _nbytes(old)
 
     def nbytes(self) -> int:
-        """Bytes held by the cached fields and grids."""
-        return sum(_nbytes(v) for store in (self._fields, self._grids) for v in store.values())
+        """Bytes held by the cached fields, grids and the lattice."""
+        held = sum(_nbytes(v) for store in (self._fields, self._grids) for v in store.values())
+        return held + (self._lattice[1].nbytes if self._lattice is not None else 0)
 
     def field(self, obstacles: Sequence[Footprint], bounds: Bounds) -> ClearanceField:
         key = (_geometry_key(obstacles), bounds)
@@ -249,6 +274,17 @@ class WalkingCache:
                          lambda: build_grid(obstacles, spec, footprint, mode=mode, deadline=deadline,
                                             window=window, clearance=clearance),
                          self.max_grids, self.max_grid_bytes)
+
+    def lattice(self, world: "WalkingWorld", spec: GridSpec, *, deadline: float | None = None) -> IncrementalGrid:
+        """The conservative grid counts of ``world`` on ``spec`` (`IncrementalGrid`), built on
+        first use from the fixed geometry and the movable objects where they stand then, and
+        kept for the run (every arrangement of the objects is derived from it)."""
+        fixed = world.fixed_footprints()
+        key = (_geometry_key(fixed), spec, tuple(world.footprint))
+        if self._lattice is None or self._lattice[0] != key:
+            self._lattice = (key, IncrementalGrid(spec, world.footprint, fixed, world.movable_footprints(),
+                                                  deadline=deadline))
+        return self._lattice[1]
 
     def cached_grid(self, obstacles: Sequence[Footprint], spec: GridSpec, footprint: tuple[float, float],
                     mode: str, *, window: tuple[int, int, int, int] | None = None) -> ConfigurationGrid | None:

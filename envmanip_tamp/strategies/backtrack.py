@@ -29,6 +29,12 @@ spirit of PDDLStream's focused and adaptive algorithms (Garrett et al., ICAPS 20
    retry samples differently: another stance, another place, the displacement against
    fixed geometry only), up to `MAX_LEVEL`; the search stops at the time limit.
 
+Outcomes: ``solved``; ``unsolvable`` only when the complete check proves that even with
+every movable object removed no walk joins start and goal (the proof's statement is the
+reason); ``failed`` when the search gives up without such a proof (no skeleton left at
+`MAX_LEVEL`, or `MAX_ROUNDS` skeletons tried; the reason says how far it got); ``timeout``
+at the deadline.
+
 The parts: `knowledge` (real objects, facts, sampler calls, the roles of configurations),
 `optimism` (the optimistic layer), `binding` (binding a skeleton and checking the bound
 plan), `streams` (the samplers bound to the world); this module runs the loop.
@@ -74,6 +80,10 @@ from envmanip_tamp.symbolic.search import plan_search
 from envmanip_tamp.symbolic.successors import GroundAction
 
 log = logging.getLogger(__name__)
+
+FAILED = "failed"
+"""The status of a search that gave up without a proof (contract section 3): only the
+complete check with every movable object removed may say ``unsolvable``."""
 
 MAX_LEVEL = 6
 """Calls per sampler instance at most (each level adds one); the time limit usually ends
@@ -176,10 +186,10 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
                           {**k.numeric, **layer.numeric}, m.Atom("robot-at", (GOAL,)), source="<backtrack>")
         result = plan_search(problem, criterion, heuristic="hmax", max_expansions=MAX_EXPANSIONS)
         if result.plan is None:
-            if level >= MAX_LEVEL:
-                why = (f"no plan: no skeleton binds within {MAX_LEVEL} sampler calls per instance "
+            if level >= MAX_LEVEL:  # sampling gave up: not a proof that no plan exists
+                why = (f"gave up: no skeleton binds within {MAX_LEVEL} sampler calls per instance "
                        f"({round_} skeleton(s) tried; {result.reason})")
-                return StrategyResult("unsolvable", why, None)
+                return StrategyResult(FAILED, why, None)
             level += 1
             log.info("no skeleton at level %d: level %d", level - 1, level)
             continue
@@ -198,4 +208,5 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
                 return StrategyResult("timeout", f"{TIME_LIMIT} while binding a skeleton ({why})", None)
             continue
         return StrategyResult("solved", None, refinement)
-    return StrategyResult("timeout", f"gave up after {MAX_ROUNDS} skeletons", None)
+    return StrategyResult(FAILED, f"gave up: {MAX_ROUNDS} skeletons tried, none bound into a valid plan "
+                                  f"(level {level})", None)

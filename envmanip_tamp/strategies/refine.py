@@ -47,7 +47,7 @@ from envmanip_tamp.samplers.displacement_location import (
 )
 from envmanip_tamp.samplers.motion_phases import reach_motion, release_motion
 from envmanip_tamp.samplers.standing_location import Stance, search_standing_location
-from envmanip_tamp.samplers.walking_path import GoalRegion, WalkingPath, check_path, sample_walking_path
+from envmanip_tamp.samplers.walking_path import GoalRegion, WalkingPath, check_path, densify, sample_walking_path
 from envmanip_tamp.samplers.walking_world import WalkingValidity, disk_reachability
 from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
 from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequence
@@ -139,13 +139,17 @@ def _heading_towards(path: WalkingPath, near: Pose2D) -> float:
 
 
 def refine_route(ctx: PlanningContext, route: Sequence[str], *,
-                 deadline: float | None = None) -> Outcome[Refinement]:
+                 deadline: float | None = None, ruled_out: list[tuple[str, ...]] | None = None
+                 ) -> Outcome[Refinement]:
     """Turn a route (objects to displace, in order) into plan steps, or say why not.
 
     The context's object poses are left as the plan leaves them; the caller rolls them
     back (`FclCollisionWorld.saved`) when the route fails. ``deadline``: the run's
     (``time.perf_counter()``, s), or None; past it, a ``BUDGET`` failure (detail
-    `TIME_LIMIT` ...).
+    `TIME_LIMIT` ...). ``ruled_out``: when the route fails at an object for a reason its
+    prefix alone decides (no stance from which the robot, after displacing the objects
+    before it, reaches it), that prefix (up to and with the object) is appended: every
+    route beginning so fails alike.
     """
     scene = ctx.scene
     goal = GoalRegion.of_goal(scene.goal)
@@ -163,6 +167,8 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
         corridor = Corridor.along(rest.value, scene.robot.footprint)
         got = _stance_and_reach(ctx, name, poses[name], here, _heading_towards(rest.value, poses[name]), deadline)
         if not got.ok:
+            if ruled_out is not None and got.failure is not Failure.BUDGET:
+                ruled_out.append(tuple(route[:len(route) - len(remaining) + 1]))
             return got
         s, approach, (reach, back_off) = got.value
         grasp_q = np.array(reach.q[-1])
@@ -323,6 +329,10 @@ def _release_at(ctx: PlanningContext, name: str, grasp_q: np.ndarray, stance: Po
     return None
 
 
+CARRY_PLANNER = "aorrtc"
+"""OMPL planner of carrying motions: asymptotically optimal RRT-Connect, improving its path until
+`CARRY_CHECKS` (RRT-Connect's first path drags an object out of a doorway with a detour of up to
+2.6x the straight distance; AORRTC's within 1.1x on the catalogue)."""
 CARRY_TIME_S = 10.0
 """Safety net (s) for planning one carrying motion (it stops on `CARRY_CHECKS`)."""
 
@@ -348,10 +358,30 @@ def _plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D,
     box = ((max(lo_x, min(a.x, b.x) - reach), max(lo_y, min(a.y, b.y) - reach)),
            (min(hi_x, max(a.x, b.x) + reach), min(hi_y, max(a.y, b.y) + reach)))
     plan = plan_se2(valid, a.as_tuple(), [b.as_tuple()], box, time_limit_s=min(CARRY_TIME_S, seconds_left(deadline)),
-                    max_checks=CARRY_CHECKS, validity_resolution_m=0.01)
+                    max_checks=CARRY_CHECKS, validity_resolution_m=0.01, planner=CARRY_PLANNER)
     if plan.path is None:
         return None
-    return [Pose2D(*row) for row in plan.path]
+    return _carry_taut([Pose2D(*row) for row in plan.path], valid)
+
+
+def _carry_taut(path: list[Pose2D], valid) -> list[Pose2D]:
+    """A carrying path with the waypoints a straight carry can skip left out: from each kept
+    waypoint, the farthest later one whose straight move ``valid`` holds at every pose of its
+    densification (`densify`: the validator's spacing) is kept next. Never longer; the
+    planner's shortcutting leaves detours that cost a humanoid many steps."""
+    if len(path) <= 2:
+        return path
+    kept = [0]
+    while kept[-1] < len(path) - 1:
+        i = kept[-1]
+        nxt = i + 1
+        for j in range(len(path) - 1, i + 1, -1):
+            dense = densify(np.array([path[i].as_tuple(), path[j].as_tuple()]))
+            if all(valid(float(x), float(y), float(t)) for x, y, t in dense[1:]):
+                nxt = j
+                break
+        kept.append(nxt)
+    return [path[k] for k in kept]
 
 
 def _near(a: Pose2D, b: Pose2D) -> bool:

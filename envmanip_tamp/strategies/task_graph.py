@@ -8,8 +8,11 @@
    needs no proof (it costs about 0.35 s on a 10 m x 8 m floor), so it is skipped.
 3. Each route is refined object by object (`refine.refine_route`); a route that fails (or
    whose plan fails validation, `PlanningContext.check_plan`) is recorded with its reason
-   and the next-best route is tried, until one refines, the routes run out (no plan), or
-   the time limit passes.
+   and the next-best route is tried, until one refines, the routes run out, or the time
+   limit passes. A route that fails at an object for want of a stance rules out every
+   route with the same beginning (`RouteSearch.reject`). If the routes run out, the
+   complete check with every movable removed may still prove the scene ``unsolvable``;
+   otherwise the result is ``failed`` (no plan found, none proven impossible).
 
 The deadline reaches every step: the grids stop between heading bins
 (`TimeLimitReached`), the samplers through their budgets (`Budget.until`), the refinement
@@ -23,10 +26,12 @@ import logging
 from dataclasses import dataclass
 
 from envmanip_tamp.samplers.base import TimeLimitReached
+from envmanip_tamp.samplers.cspace_grid import GridSpec
+from envmanip_tamp.samplers.walking_lattice import LATTICE_HEADINGS, LATTICE_RESOLUTION
 from envmanip_tamp.samplers.walking_path import GoalRegion, path_exists_proof
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.refine import TIME_LIMIT, Refinement, past, refine_route
-from envmanip_tamp.strategies.task_graph_model import build_task_graph, routes
+from envmanip_tamp.strategies.task_graph_model import Route, build_task_graph, route_search
 
 log = logging.getLogger(__name__)
 
@@ -34,7 +39,8 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True, slots=True)
 class StrategyResult:
     """What a strategy found: a refinement (``status == "solved"``), or why not
-    (``unsolvable`` proven, or ``timeout``), with the routes it tried and why they failed."""
+    (``unsolvable`` proven; ``failed``: the strategy gave up without a proof; ``timeout``), with
+    the routes it tried and why they failed."""
 
     status: str
     reason: str | None
@@ -53,19 +59,29 @@ def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> Str
     scene = ctx.scene
     attempts: list[tuple[tuple[str, ...], str]] = []
     try:
-        graph = build_task_graph(scene, deadline=deadline)
-        found = routes(graph, cost)
+        # the task graph's regions label the walking lattice's grid with every movable in place
+        lattice = ctx.cache.lattice(ctx.walking, GridSpec(LATTICE_RESOLUTION, LATTICE_HEADINGS, *scene.bounds),
+                                    deadline=deadline)
+        graph = build_task_graph(scene, deadline=deadline, grid=lattice.grid(ctx.walking.movable_footprints()),
+                                 resolution=LATTICE_RESOLUTION, headings=LATTICE_HEADINGS)
+        search = route_search(graph, cost, deadline=deadline)
+        found = iter(search)
         first = next(found, None)
         if first is None:
             disconnected = _disconnected(ctx, deadline)
             if disconnected is not None:
                 return disconnected
-        for route in itertools.chain((first,) if first is not None else (), found):
+        for objects, graph_cost in itertools.chain((first,) if first is not None else (), found):
+            route = Route(objects, graph_cost)
             if past(deadline):
                 return _timeout(f"after {len(attempts)} route(s)", attempts)
             log.info("refining route %s (graph cost %.3f)", list(route.objects) or "[]", route.cost)
+            ruled_out: list[tuple[str, ...]] = []
             with ctx.collision.saved():
-                outcome = refine_route(ctx, route.objects, deadline=deadline)
+                outcome = refine_route(ctx, route.objects, deadline=deadline, ruled_out=ruled_out)
+            for prefix in ruled_out:
+                log.info("routes beginning [%s] are ruled out", ", ".join(prefix))
+                search.reject(prefix)
             if outcome.ok:
                 violation = ctx.check_plan(outcome.value) if ctx.check_plan is not None else None
                 if violation is None:
@@ -86,11 +102,13 @@ def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> Str
     except TimeLimitReached as stop:
         return _timeout(str(stop).removeprefix(TIME_LIMIT).strip(), attempts)
     if not attempts:
-        return StrategyResult("unsolvable", "no route: the task graph has no route from the start to the goal "
-                                            "through displaceable objects", None)
+        return StrategyResult("failed", "no route: the task graph has no route from the start to the goal "
+                                        "through displaceable objects (and the complete check with every "
+                                        "movable object removed does not rule a walk out)", None)
     tried = "; ".join(f"[{', '.join(r) or 'no displacement'}]: {why}" for r, why in attempts[:5])
-    return StrategyResult("unsolvable", f"no route: every task-graph route failed to refine ({tried})", None,
-                          tuple(attempts))
+    more = f"; and {len(attempts) - 5} more" if len(attempts) > 5 else ""
+    return StrategyResult("failed", f"every task-graph route failed to refine ({len(attempts)} tried: {tried}{more})",
+                          None, tuple(attempts))
 
 
 def _disconnected(ctx: PlanningContext, deadline: float) -> StrategyResult | None:

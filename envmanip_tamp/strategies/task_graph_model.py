@@ -33,8 +33,10 @@ Arc weights, one per cost criterion of `envmanip_tamp.symbolic.costs.COSTS`:
   `TIE_BREAK` x distance.
 * ``objects``: 1 for each object node entered (0 for ``goal``), plus `TIE_BREAK` x distance.
 
-`routes` enumerates simple paths ``start`` -> ``goal`` in nondecreasing cost. By default it
-keeps only *chordless* routes: a route whose nodes ``u`` and ``w`` (not consecutive) are
+`routes` enumerates simple paths ``start`` -> ``goal`` in nondecreasing cost
+(`envmanip_tamp.strategies.task_graph_routes.RouteSearch`: a best-first search over partial
+routes that never builds a route with a chord, so the next route comes in bounded time). By
+default it keeps only *chordless* routes: a route whose nodes ``u`` and ``w`` (not consecutive) are
 themselves joined could skip the objects between them, which are then on no route in the
 sense of the scene catalogue (their removal connects nothing). Under the shipped criteria
 the skipping route is never costlier, so the first route is unchanged by this filter.
@@ -62,6 +64,7 @@ from envmanip_tamp.samplers.cspace_grid import (
     rasterise,
     signed_distance,
 )
+from envmanip_tamp.strategies.task_graph_routes import RouteSearch
 from envmanip_tamp.symbolic.costs import UnknownCostError, cost_criterion
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.scene import MovableObject, Scene
@@ -130,12 +133,13 @@ class TaskGraph:
 
 
 def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 64,
-                     deadline: float | None = None) -> TaskGraph:
+                     deadline: float | None = None, grid: ConfigurationGrid | None = None) -> TaskGraph:
     """The task graph of ``scene`` on a conservative grid of ``resolution`` (m) and
-    ``headings`` heading bins. Raises `EnvmanipError` if a movable is called ``start``
-    or ``goal``, and `envmanip_tamp.samplers.base.TimeLimitReached` if ``deadline`` (a
-    ``time.perf_counter()`` value) passes while the grid is built or before its regions
-    are labelled."""
+    ``headings`` heading bins (``grid``: that grid, with every movable where the scene puts
+    it, already built, e.g. by the walking lattice). Raises `EnvmanipError` if a movable is
+    called ``start`` or ``goal``, and `envmanip_tamp.samplers.base.TimeLimitReached` if
+    ``deadline`` (a ``time.perf_counter()`` value) passes while the grid is built or before
+    its regions are labelled."""
     names = [obj.name for obj in scene.movable]
     clash = sorted({START, GOAL} & set(names))
     if clash:
@@ -143,8 +147,9 @@ def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 
                             "reserved task-graph nodes")
     fixed = [Footprint.of_shape(f.shape, f.pose) for f in scene.fixed]
     spec = GridSpec(resolution, headings, *scene.bounds)
-    grid = build_grid(fixed + [obj.footprint() for obj in scene.movable], spec, scene.robot.footprint,
-                      deadline=deadline)
+    if grid is None or grid.spec != spec or grid.mode != "conservative":
+        grid = build_grid(fixed + [obj.footprint() for obj in scene.movable], spec, scene.robot.footprint,
+                          deadline=deadline)
     grid.label(deadline)
 
     regions: dict[str, frozenset[int]] = {START: _start_regions(grid, scene.start)}
@@ -164,7 +169,8 @@ def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 
         for label in regions[n]:
             by_region.setdefault(label, []).append(i)
     pairs = {(i, j) for members in by_region.values() for i in members for j in members if i < j}
-    walk = _walking_distances(fixed, scene.bounds, [anchors[n] for n in nodes], pairs=pairs)
+    walk = _walking_distances(fixed, scene.bounds, [anchors[n] for n in nodes], pairs=pairs,
+                              radius=min(scene.robot.footprint) / 2.0)
 
     workload = {obj.name: obj.workload for obj in scene.movable}
     graph = nx.DiGraph()
@@ -194,28 +200,24 @@ def routes(task_graph: TaskGraph, cost: str, *, chordless: bool = True) -> Itera
     Raises:
         UnknownCostError: ``cost`` is not a known criterion.
     """
+    search = route_search(task_graph, cost, chordless=chordless)
+    for objects, total in search:
+        yield Route(objects, float(total))
+
+
+def route_search(task_graph: TaskGraph, cost: str, *, chordless: bool = True,
+                 deadline: float | None = None) -> RouteSearch:
+    """The `RouteSearch` over ``task_graph``'s routes under ``cost`` (see `routes`), whose
+    `RouteSearch.reject` rules out routes by prefix while it runs.
+
+    Raises:
+        UnknownCostError: ``cost`` is not a known criterion.
+    """
     cost_criterion(cost)  # raises for names outside the registry, listing the known ones
     if cost not in ARC_COSTS:
         raise UnknownCostError(f"the task graph has no arc weight for cost {cost!r}; "
                                f"known: [{', '.join(ARC_COSTS)}]")
-    graph = task_graph.graph
-    if not nx.has_path(graph, START, GOAL):
-        return
-    for path in nx.shortest_simple_paths(graph, START, GOAL, weight=cost):
-        if chordless and _has_chord(graph, path):
-            continue
-        total = sum(graph.edges[u, v][cost] for u, v in zip(path, path[1:]))
-        yield Route(tuple(path[1:-1]), float(total))
-
-
-def _has_chord(graph: nx.DiGraph, path: list[str]) -> bool:
-    """True if some node of ``path`` has an arc to a later, non-consecutive node."""
-    position = {n: k for k, n in enumerate(path)}
-    for k, u in enumerate(path):
-        for w in graph.successors(u):
-            if position.get(w, -1) > k + 1:
-                return True
-    return False
+    return RouteSearch(task_graph.graph, cost, chordless=chordless, deadline=deadline)
 
 
 def _start_regions(grid: ConfigurationGrid, start: Pose2D) -> frozenset[int]:
@@ -268,16 +270,21 @@ def _walking_distances(
     anchors: list[tuple[float, float]],
     *,
     pairs: Collection[tuple[int, int]] | None = None,
+    radius: float = 0.0,
 ) -> np.ndarray:
     """(k, k) walking distances (m) between ``anchors``: geodesics on the coarse floor grid
-    (fixed geometry inflated by half a cell diagonal, so thin walls do not leak diagonally),
+    of the floor points at least ``radius`` (m; the disc inscribed in the robot's footprint,
+    the measure the walking lattice's heuristic and the plans' walk efficiency use) from the
+    fixed geometry, and at least half a cell diagonal (so thin walls do not leak diagonally),
     each anchor snapped to its nearest free cell; Euclidean where the grid has no path.
 
     ``pairs`` ``(i, j)``: only these entries (and their mirror images) are needed; the others
     are left Euclidean. Each anchor's search then stops beyond its farthest partner (see
     `DISTANCE_LIMIT`), so its cost follows its partners' spread, not the floor's area."""
     spec = GridSpec(DISTANCE_RESOLUTION, 1, *bounds)
-    blocked = rasterise(fixed, spec, DISTANCE_RESOLUTION * math.sqrt(2.0) / 2.0)
+    half_diagonal = DISTANCE_RESOLUTION * math.sqrt(2.0) / 2.0
+    blocked = rasterise(fixed, spec, max(radius - half_diagonal, half_diagonal),
+                        bounds=bounds if radius > half_diagonal else None)
     nx_, ny_ = spec.shape
     points = np.asarray(anchors, dtype=float)
     euclid = np.hypot(points[:, None, 0] - points[None, :, 0], points[:, None, 1] - points[None, :, 1])

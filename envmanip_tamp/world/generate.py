@@ -1,598 +1,157 @@
-"""Generated scenes: a building of rooms joined by doors, doors blocked by movable objects,
-clutter of the built-in types; solvable by construction, and checked so.
+"""The scene generator: its families by name (`FAMILIES`), generation of a checked scene,
+and the text of the file it is written as.
 
-The building is a ``rows`` x ``cols`` grid of square rooms (interior ``side`` m) inside walls
-``wall_thickness`` m thick. Doors, ``door_width`` m openings in the dividing walls, join the
-rooms along a random spanning tree of the room grid, plus a random share of the other
-neighbouring pairs (loops: alternative routes). The robot starts at the centre of the first
-room (south-west) and its goal is the centre of the last one (north-east).
+A *family* draws random scenes of one kind, solvable by construction, from its parameters
+and a ``numpy.random.Generator``:
 
-Some doors are *blocked*: a chair, trash box or box stands in the doorway (as in
-``scenes/doorway_chair.yaml``), leaving less than the robot's smaller footprint extent on each
-side. Each door is blocked with ``block_probability``, then further doors of a remaining open
-route until no route joins the first room to the last: the robot must displace blockers.
-Clutter stands at random poses with random masses, clear of the *lanes* (straight walks from
-each room's centre to its doors), of the *aprons* in front of every door (where the robot
-stands to grasp a blocker and puts it aside) and of the start and the goal. Clutter therefore
-never seals a route by itself: with the door blockers removed, the lanes join start and goal.
+- ``rooms`` (`envmanip_tamp.world.generate_rooms`): a grid of square rooms joined by doors,
+  some doors blocked by a chair, trash box or box standing in them;
+- ``walls`` (`envmanip_tamp.world.generate_walls`): a floor split into three rooms by two
+  walls, every door shut by a table standing against the wall.
 
-`draw_scene` draws one such scene as a *document* (a dict in the scene file format, contract
-section 2) and says what it promises; ``tools/generate_scene.py`` checks the promises in the
-walking configuration space on the scene as ``envmanip check`` reads it back (each blocker shuts
-its door; with every movable removed a walk is not ruled out; as it stands the scene is
-blocked exactly when the door graph says so; with the door blockers removed a walk exists;
-each blocker can be grasped), draws again if a check fails, and writes the file.
-
-Every random choice comes from the caller's ``numpy.random.Generator``: the same parameters
-and seed give the same document. Lengths are metres, angles radians, masses kilograms.
+`generate` draws scenes until one passes the checks of `envmanip_tamp.world.generate_checks`;
+`scene_text` is the file, a header naming the command that made it and what was checked,
+then the scene (`envmanip_tamp.world.generate_parts.scene_yaml`). ``tools/generate_scene.py``
+is the command line, ``tools/make_corpus.py`` writes many scenes at once.
 """
 
 from __future__ import annotations
 
-import math
-from collections import deque
-from collections.abc import Collection, Mapping, Sequence
-from dataclasses import dataclass
+import shlex
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
-from envmanip_tamp.errors import EnvmanipError, InputError
-from envmanip_tamp.resources import geometry_roots
-from envmanip_tamp.world.footprint import Footprint, separation
-from envmanip_tamp.world.object_types import ObjectType, find_object_type_file, load_object_type
-from envmanip_tamp.world.robot import builtin_robot_path, load_robot_description
-from envmanip_tamp.world.scene import SCENE_FORMAT
-from envmanip_tamp.world.shapes import Box, Pose2D, wrap_angle
-from envmanip_tamp.world.yamlio import NAME_PATTERN
+from envmanip_tamp.world.generate_checks import CheckedScene, generate_checked
+from envmanip_tamp.world.generate_parts import (
+    GeneratedScene,
+    Models,
+    ParameterError,
+    load_models,
+    plural,
+    scene_yaml,
+)
+from envmanip_tamp.world.generate_rooms import RoomsParams, describe_rooms, draw_rooms, report_rooms
+from envmanip_tamp.world.generate_walls import WallsParams, describe_walls, draw_walls, report_walls
 
-MASS_RANGES: Mapping[str, tuple[float, float]] = MappingProxyType({
-    "chair": (3.0, 8.0), "trash_box": (1.0, 3.0), "box": (2.0, 8.0), "table": (10.0, 25.0)})
-"""Masses (kg) clutter and blockers are drawn from, uniformly, per built-in type (the type
-files give one default mass each: 5, 2, 4 and 15 kg)."""
-BLOCK_MARGIN = 0.04
-"""A blocker must leave gaps this much (m) narrower than the robot's smaller footprint
-extent, more than the complete check's clearance (about 0.032 m), so that it proves them shut."""
-
-
-class GenerationError(EnvmanipError):
-    """No scene passed the checks, or the parameters cannot be built."""
-
-
-class ParameterError(GenerationError):
-    """The generator's parameters are invalid (the command line exits 2)."""
+TOOL = "tools/generate_scene.py"
+"""The command line named in the files' headers."""
+DEFAULT_FAMILY = "rooms"
+"""The family of the command line without ``--family``."""
 
 
 @dataclass(frozen=True, slots=True)
-class GeneratorParams:
-    """What to generate. Lengths in m, areas in m^2, probabilities in [0, 1].
+class Family:
+    """A family of generated scenes.
 
     Attributes:
-        objects: movable objects in all, door blockers included.
-        rooms: rooms in all (>= 2), laid out as the squarest grid; None: one room per
-            ``objects_per_room`` objects, at least 2.
-        name: the scene's name. robot: the robot model it names.
-        door_width, wall_thickness, wall_height: of every doorway and wall.
-        floor_per_object, reserved_floor, min_room_side: a room's interior area is
-            ``floor_per_object`` per object it holds on average plus ``reserved_floor`` (lanes,
-            aprons); its side is a multiple of 0.1 m and at least ``min_room_side``.
-        extra_door_probability: chance of a door between neighbours the spanning tree leaves apart.
-        block_probability: chance that a door gets a blocker (more are blocked until no route is open).
-        clutter_weights: clutter types and their relative frequencies.
-        blocker_types: types that may stand in a doorway (those that do not shut it are skipped).
-        lane_width: of the lanes kept clear from each room's centre to its doors (and the radius
-            kept clear at the centre).
-        apron_depth, apron_margin: the floor kept clear on both sides of each door,
-            ``apron_depth`` deep from the wall and ``door_width + 2 apron_margin`` wide.
-        end_clearance: radius kept clear around the start and the goal.
-        corner_margin: least distance from a door's edge to its room's corners.
-        object_gap: least gap between clutter and anything else.
-        attempts: scenes drawn before giving up when checks fail (``tools/generate_scene.py``).
-        placement_tries: poses tried per clutter object.
+        name: as given to ``--family``.
+        summary: what its scenes are, in a line.
+        params: its parameters' class, built as ``params(objects=N, name=..., ...)``.
+        draw: ``draw(params, models, rng)``, one unchecked `GeneratedScene`.
+        describe: the file header's lines on a drawn scene's layout, objects and doors.
+        report: a drawn scene in a few words (what the command line prints).
+        type_names: the object types a scene of given parameters may hold.
     """
 
-    objects: int
-    rooms: int | None = None
-    name: str = "clutter"
-    robot: str = "hrp2"
-    door_width: float = 0.9
-    wall_thickness: float = 0.1
-    wall_height: float = 2.0
-    objects_per_room: float = 12.0
-    floor_per_object: float = 2.0
-    reserved_floor: float = 12.0
-    min_room_side: float = 4.0
-    extra_door_probability: float = 0.25
-    block_probability: float = 0.3
-    clutter_weights: tuple[tuple[str, float], ...] = (
-        ("chair", 0.35), ("trash_box", 0.25), ("box", 0.25), ("table", 0.15))
-    blocker_types: tuple[str, ...] = ("chair", "trash_box", "box")
-    lane_width: float = 1.2
-    apron_depth: float = 1.5
-    apron_margin: float = 0.9
-    end_clearance: float = 0.9
-    corner_margin: float = 0.9
-    object_gap: float = 0.05
-    attempts: int = 5
-    placement_tries: int = 400
-
-    def __post_init__(self) -> None:
-        problems = [f"{n} must be a whole number >= {least}, not {getattr(self, n)!r}"
-                    for n, least in (("objects", 1), ("rooms", 2), ("attempts", 1), ("placement_tries", 1))
-                    if not (n == "rooms" and self.rooms is None)
-                    and (not isinstance(getattr(self, n), int) or getattr(self, n) < least)]
-        problems += [f"{n} must be > 0, not {getattr(self, n)!r}" for n in (
-            "door_width", "wall_thickness", "wall_height", "objects_per_room", "floor_per_object",
-            "min_room_side", "lane_width", "apron_depth", "end_clearance") if not getattr(self, n) > 0]
-        problems += [f"{n} must lie in [0, 1], not {getattr(self, n)!r}"
-                     for n in ("extra_door_probability", "block_probability") if not 0 <= getattr(self, n) <= 1]
-        if self.min_room_side < self.door_width + 2 * self.corner_margin:
-            problems.append(f"min_room_side must be >= {self.door_width + 2 * self.corner_margin:g} m "
-                            f"for {self.door_width:g} m doors")
-        if not isinstance(self.name, str) or not NAME_PATTERN.fullmatch(self.name):
-            problems.append(f"name must match [A-Za-z][A-Za-z0-9_-]*, not {self.name!r}")
-        if any(w < 0 for _, w in self.clutter_weights) or sum(w for _, w in self.clutter_weights) <= 0:
-            problems.append("clutter_weights must be non-negative with a positive sum")
-        if problems:
-            raise ParameterError("; ".join(problems))
-
-    def room_count(self) -> int:
-        return self.rooms if self.rooms is not None else max(2, math.ceil(self.objects / self.objects_per_room))
+    name: str
+    summary: str
+    params: type
+    draw: Callable[[Any, Models, np.random.Generator], GeneratedScene]
+    describe: Callable[[GeneratedScene], list[str]]
+    report: Callable[[GeneratedScene], str]
+    type_names: Callable[[Any], frozenset[str]]
 
 
-# --- the building -------------------------------------------------------------------------
+def _clutter_types(params: Any) -> frozenset[str]:
+    return frozenset(t for t, _ in params.clutter_weights)
 
 
-@dataclass(frozen=True, slots=True)
-class Building:
-    """A ``rows`` x ``cols`` grid of square rooms of interior ``side`` (m) inside walls
-    ``wall`` (m) thick. Room ``r * cols + c`` is in row ``r`` (south to north), column ``c``
-    (west to east); the floor spans ``(0, 0)``-``size``."""
-
-    rows: int
-    cols: int
-    side: float
-    wall: float
-
-    @property
-    def rooms(self) -> int:
-        return self.rows * self.cols
-
-    @property
-    def size(self) -> tuple[float, float]:
-        return (_r(self.cols * self.side + (self.cols + 1) * self.wall),
-                _r(self.rows * self.side + (self.rows + 1) * self.wall))
-
-    def origin(self, room: int) -> tuple[float, float]:
-        """The south-west corner (m) of a room's interior."""
-        r, c = divmod(room, self.cols)
-        return (_r(self.wall + c * (self.side + self.wall)), _r(self.wall + r * (self.side + self.wall)))
-
-    def interior(self, room: int) -> tuple[tuple[float, float], tuple[float, float]]:
-        x0, y0 = self.origin(room)
-        return (x0, y0), (_r(x0 + self.side), _r(y0 + self.side))
-
-    def centre(self, room: int) -> tuple[float, float]:
-        x0, y0 = self.origin(room)
-        return (_r(x0 + self.side / 2.0), _r(y0 + self.side / 2.0))
-
-    def neighbours(self) -> list[tuple[int, int]]:
-        """Pairs ``(a, b)``, ``a < b``, of rooms sharing a wall: east-west pairs, then north-south."""
-        pairs = [(r * self.cols + c, r * self.cols + c + 1) for r in range(self.rows) for c in range(self.cols - 1)]
-        pairs += [(r * self.cols + c, (r + 1) * self.cols + c) for r in range(self.rows - 1) for c in range(self.cols)]
-        return pairs
+FAMILIES: Mapping[str, Family] = MappingProxyType({
+    "rooms": Family("rooms", "a grid of rooms joined by doors, some blocked by a chair, trash box or box",
+                    RoomsParams, draw_rooms, describe_rooms, report_rooms,
+                    lambda p: _clutter_types(p) | frozenset(p.blocker_types)),
+    "walls": Family("walls", "three rooms split by two walls, every door shut by a table against the wall",
+                    WallsParams, draw_walls, describe_walls, report_walls,
+                    lambda p: _clutter_types(p) | {"table"}),
+})
+"""The families by name; ``rooms`` is the default of the command line."""
 
 
-@dataclass(frozen=True, slots=True)
-class Door:
-    """A doorway ``width`` (m) wide between rooms ``rooms = (a, b)``: its centre on the wall's
-    centre line (m) and ``normal``, the heading (rad) from ``a`` into ``b`` (0: east, pi/2: north)."""
-
-    index: int
-    rooms: tuple[int, int]
-    centre: tuple[float, float]
-    normal: float
-    width: float
-
-    @property
-    def name(self) -> str:
-        return f"door_{self.index}"
-
-    def into(self, room: int) -> float:
-        """The heading (rad) of walking through the door into ``room``."""
-        return self.normal if room == self.rooms[1] else wrap_angle(self.normal + math.pi)
-
-
-def plural(count: int, noun: str) -> str:
-    """``"1 door"``, ``"2 doors"``."""
-    return f"{count} {noun}{'' if count == 1 else 's'}"
-
-
-def _r(value: float, digits: int = 4) -> float:
-    """A coordinate rounded for the file (``-0.0`` written as ``0.0``)."""
-    out = round(float(value), digits)
-    return 0.0 if out == 0 else out
-
-
-def grid_shape(rooms: int) -> tuple[int, int]:
-    """The squarest ``(rows, cols)`` with ``rows * cols == rooms`` and ``rows <= cols``."""
-    rows = max(d for d in range(1, math.isqrt(rooms) + 1) if rooms % d == 0)
-    return rows, rooms // rows
-
-
-def room_side(params: GeneratorParams, rooms: int) -> float:
-    """Interior side (m, a multiple of 0.1) of rooms holding ``params.objects`` among ``rooms``."""
-    per_room = math.ceil(params.objects / rooms)
-    area = per_room * params.floor_per_object + params.reserved_floor
-    return max(params.min_room_side, math.ceil(math.sqrt(area) * 10.0 - 1e-9) / 10.0)
-
-
-def door_pairs(building: Building, extra_probability: float, rng: np.random.Generator) -> list[tuple[int, int]]:
-    """The neighbouring room pairs that get a door: a random spanning tree of the room grid
-    (Kruskal's algorithm over a random order), then each other pair with ``extra_probability``."""
-    pairs = building.neighbours()
-    parent = list(range(building.rooms))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    tree = set()
-    for k in rng.permutation(len(pairs)).tolist():
-        a, b = (find(p) for p in pairs[k])
-        if a != b:
-            parent[max(a, b)] = min(a, b)
-            tree.add(k)
-    extra = [k for k in range(len(pairs)) if k not in tree and rng.random() < extra_probability]
-    return [pairs[k] for k in sorted(tree | set(extra))]
-
-
-def route(rooms: int, pairs: Sequence[tuple[int, int]], open_doors: Collection[int], start: int,
-          goal: int) -> list[int] | None:
-    """The doors (indices into ``pairs``) of a shortest route from room ``start`` to room
-    ``goal`` through ``open_doors``, or None if there is none."""
-    links: dict[int, list[tuple[int, int]]] = {r: [] for r in range(rooms)}
-    for i in sorted(open_doors):
-        a, b = pairs[i]
-        links[a].append((b, i))
-        links[b].append((a, i))
-    came: dict[int, tuple[int, int] | None] = {start: None}
-    queue = deque([start])
-    while queue:
-        here = queue.popleft()
-        if here == goal:
-            doors = []
-            while came[here] is not None:
-                here, door = came[here]
-                doors.append(door)
-            return doors[::-1]
-        for there, door in links[here]:
-            if there not in came:
-                came[there] = (here, door)
-                queue.append(there)
-    return None
-
-
-def depths(rooms: int, pairs: Sequence[tuple[int, int]], start: int) -> list[int]:
-    """Doors passed, at least, from room ``start`` to each room, every door open (``rooms``
-    for a room out of reach)."""
-    found = [route(rooms, pairs, range(len(pairs)), start, room) for room in range(rooms)]
-    return [len(doors) if doors is not None else rooms for doors in found]
-
-
-def choose_blocked(rooms: int, pairs: Sequence[tuple[int, int]], probability: float, limit: int,
-                   rng: np.random.Generator) -> frozenset[int]:
-    """Doors (indices into ``pairs``) to block: each with ``probability``, then a random door
-    of a remaining open route from the first room to the last until none is left; at most
-    ``limit`` (blocks not needed to cut every route are dropped first).
+def family(name: str) -> Family:
+    """The family named ``name``.
 
     Raises:
-        GenerationError: cutting every route takes more than ``limit`` blockers.
+        ParameterError: no family has that name (the message lists the known ones).
     """
-    start, goal, every = 0, rooms - 1, set(range(len(pairs)))
-    blocked = {i for i in range(len(pairs)) if rng.random() < probability}
-    while (open_route := route(rooms, pairs, every - blocked, start, goal)) is not None:
-        blocked.add(open_route[int(rng.integers(len(open_route)))])
-    for i in rng.permutation(sorted(blocked)).tolist():
-        if len(blocked) <= limit:
-            break
-        if route(rooms, pairs, every - (blocked - {i}), start, goal) is None:
-            blocked.discard(i)
-    if len(blocked) > limit:
-        raise GenerationError(f"cutting every route of this door graph takes {len(blocked)} door blockers, "
-                              f"but only {limit} objects were asked for (ask for more objects)")
-    return frozenset(blocked)
+    try:
+        return FAMILIES[name]
+    except KeyError:
+        raise ParameterError(f"unknown scene family '{name}' (expected one of {', '.join(FAMILIES)})") from None
 
 
-def place_doors(building: Building, pairs: Sequence[tuple[int, int]], params: GeneratorParams,
-                rng: np.random.Generator) -> tuple[Door, ...]:
-    """A door for each pair, centred at a random point of the shared wall at least
-    ``corner_margin`` from the room's corners (mm precision)."""
-    half = params.door_width / 2.0 + params.corner_margin
-    doors = []
-    for k, (a, b) in enumerate(pairs, start=1):
-        (x0, y0), _ = building.interior(b)
-        offset = rng.uniform(half, building.side - half)
-        if b == a + 1:  # west-east neighbours: the wall runs north-south
-            centre, normal = (_r(x0 - building.wall / 2.0), _r(y0 + offset, 3)), 0.0
-        else:
-            centre, normal = (_r(x0 + offset, 3), _r(y0 - building.wall / 2.0)), math.pi / 2.0
-        doors.append(Door(k, (a, b), centre, normal, params.door_width))
-    return tuple(doors)
+def family_models(chosen: Family, params: Any, domain: Path) -> Models:
+    """The models a scene of ``chosen`` with ``params`` needs, from the geometry of ``domain``
+    (raises `envmanip_tamp.errors.InputError` if one has no valid file)."""
+    return load_models(domain, chosen.type_names(params), params.robot)
 
 
-def _pieces(lo: float, hi: float, openings: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
-    """The stretches of ``[lo, hi]`` outside the sorted ``openings``."""
-    out, at = [], lo
-    for a, b in sorted(openings):
-        if a - at > 1e-9:
-            out.append((at, a))
-        at = max(at, b)
-    if hi - at > 1e-9:
-        out.append((at, hi))
-    return out
+def generate(chosen: Family, params: Any, models: Models, rng: np.random.Generator, *,
+             grasps: bool = True) -> CheckedScene:
+    """A scene of ``chosen`` that passed every check (see `generate_checked`)."""
+    return generate_checked(chosen.draw, params, models, rng, grasps=grasps)
 
 
-def _wall(name: str, along_x: bool, lo: float, hi: float, at: float, thickness: float,
-          height: float) -> dict:
-    length, middle = _r(hi - lo), _r((lo + hi) / 2.0)
-    size = [length, thickness, height] if along_x else [thickness, length, height]
-    pose = [middle, _r(at), 0.0] if along_x else [_r(at), middle, 0.0]
-    return {"name": name, "shape": "box", "size": size, "pose": pose}
+def command_line(family_name: str, objects: int, seed: int, output: str, *,
+                 options: Mapping[str, Any] | None = None, name: str | None = None, domain: str | None = None,
+                 grasps: bool = True) -> str:
+    """The ``tools/generate_scene.py`` command that writes the scene, its options in a fixed
+    order (the default family's without ``--family``, as before there were families).
+
+    Args:
+        options: the family's own parameters by name (``rooms``, ``door_width``; ``floor``),
+            left out when None or the family's default.
+    """
+    defaults = {f.name: f.default for f in fields(family(family_name).params)}
+    options = options or {}
+    parts = ["python", TOOL]
+    if family_name != DEFAULT_FAMILY:
+        parts += ["--family", family_name]
+    parts += ["--objects", str(objects), "--seed", str(seed)]
+    for option in sorted(options, key=list(defaults).index):
+        value = options[option]
+        if value is None or value == defaults[option]:
+            continue
+        values = value if isinstance(value, (tuple, list)) else (value,)
+        parts += [f"--{option.replace('_', '-')}", *(str(v) if isinstance(v, int) else repr(float(v))
+                                                      for v in values)]
+    if name is not None:
+        parts += ["--name", name]
+    if domain is not None:
+        parts += ["--domain", domain]
+    if not grasps:
+        parts.append("--no-grasp-check")
+    parts += ["-o", output]
+    return shlex.join(parts)
 
 
-def wall_entries(building: Building, doors: Sequence[Door], height: float) -> list[dict]:
-    """The fixed walls: four outer walls inside the bounds, then the dividing walls cut by
-    the doorways (``wall_v{col}_{row}_{k}`` between columns, ``wall_h{row}_{k}`` between rows)."""
-    t, (sx, sy) = building.wall, building.size
-    walls = [
-        _wall("wall_south", True, 0.0, sx, t / 2.0, t, height),
-        _wall("wall_north", True, 0.0, sx, sy - t / 2.0, t, height),
-        _wall("wall_west", False, t, sy - t, t / 2.0, t, height),
-        _wall("wall_east", False, t, sy - t, sx - t / 2.0, t, height),
+def header(checked: CheckedScene, command: str) -> list[str]:
+    """The comment lines at the top of the file: how it was made and what was checked."""
+    lines = [
+        f"Generated by {TOOL}; the same command writes this file again, byte for byte:",
+        f"  {command}",
+        "",
+        *family(checked.generated.family).describe(checked.generated),
+        f"Checked ({plural(checked.attempts, 'scene')} drawn; see {TOOL}):",
     ]
-    for r in range(building.rows):
-        for c in range(1, building.cols):
-            room = r * building.cols + c
-            (x0, y0), (_, y1) = building.interior(room)
-            gaps = [(d.centre[1] - d.width / 2, d.centre[1] + d.width / 2) for d in doors if d.rooms == (room - 1, room)]
-            for k, (lo, hi) in enumerate(_pieces(y0, y1, gaps), start=1):
-                walls.append(_wall(f"wall_v{c}_{r}_{k}", False, lo, hi, x0 - t / 2.0, t, height))
-    for r in range(1, building.rows):
-        (_, y0), _ = building.interior(r * building.cols)
-        gaps = [(d.centre[0] - d.width / 2, d.centre[0] + d.width / 2) for d in doors
-                if d.normal != 0.0 and d.rooms[1] // building.cols == r]
-        for k, (lo, hi) in enumerate(_pieces(t, sx - t, gaps), start=1):
-            walls.append(_wall(f"wall_h{r}_{k}", True, lo, hi, y0 - t / 2.0, t, height))
-    return walls
+    lines += [f"  {c}" for c in checked.checks]
+    return lines + [""]
 
 
-# --- the objects --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class Models:
-    """What the generator reads from the geometry files: the domain file scenes are
-    checked against, the object types by name, the robot's walking footprint (length along
-    its heading, width; m)."""
-
-    domain: Path
-    types: Mapping[str, ObjectType]
-    robot_footprint: tuple[float, float]
-
-
-def load_models(domain: Path, type_names: Collection[str], robot: str = "hrp2") -> Models:
-    """The object types ``type_names`` and the robot ``robot`` from the geometry folders of
-    ``domain`` (`envmanip_tamp.resources.geometry_roots`).
-
-    Raises:
-        InputError: a type or the robot has no (valid) file.
-    """
-    domain = Path(domain)
-    roots = geometry_roots(domain)
-    types = {}
-    for name in sorted(set(type_names)):
-        path = find_object_type_file(name, roots)
-        if path is None:
-            raise InputError.at(domain, f"object type '{name}' has no geometry file",
-                                expected=f"{name}.yaml in {', '.join(str(r / 'objects') for r in roots)}")
-        types[name] = load_object_type(path)
-    path = builtin_robot_path(robot, roots)
-    if path is None:
-        raise InputError.at(domain, f"unknown robot '{robot}'", expected="a built-in robot")
-    description = load_robot_description(path, allowed_roots=roots)
-    return Models(domain, MappingProxyType(types), tuple(description.footprint))
-
-
-def blocking_yaw(otype: ObjectType, into: float) -> tuple[float, float]:
-    """How a blocker of ``otype`` stands in a doorway the robot walks through heading
-    ``into`` (rad): its yaw (rad) and the width (m) it takes across the doorway.
-
-    A pushed type (a chair) faces ``into``, its grasp (the backrest, on its -x side) towards
-    the approaching robot; a lifted box turns its longer side across the doorway; a cylinder
-    is round."""
-    shape = otype.shape
-    if not isinstance(shape, Box):
-        return _r(wrap_angle(into)), 2.0 * shape.radius
-    if otype.manipulation == "push":
-        return _r(wrap_angle(into)), shape.size[1]
-    if shape.size[0] >= shape.size[1]:
-        return _r(wrap_angle(into + math.pi / 2.0)), shape.size[0]
-    return _r(wrap_angle(into)), shape.size[1]
-
-
-def blocker_types(params: GeneratorParams, models: Models) -> list[str]:
-    """The blocker types that shut a doorway (each side's gap narrower than the robot's
-    smaller footprint extent by `BLOCK_MARGIN`) and fit in it.
-
-    Raises:
-        ParameterError: none does.
-    """
-    gap_limit = min(models.robot_footprint) - BLOCK_MARGIN
-    out = []
-    for name in params.blocker_types:
-        _, across = blocking_yaw(models.types[name], 0.0)
-        gap = (params.door_width - across) / 2.0
-        if params.object_gap / 2.0 <= gap < gap_limit:
-            out.append(name)
-    if not out:
-        raise ParameterError(f"no blocker type among [{', '.join(params.blocker_types)}] shuts a "
-                             f"{params.door_width:g} m doorway for a {min(models.robot_footprint):g} m robot")
-    return out
-
-
-def keep_clear(building: Building, doors: Sequence[Door], params: GeneratorParams) -> dict[int, list[Footprint]]:
-    """Per room, the floor clutter must keep off: a disk at the centre (the start and the
-    goal in the first and last rooms), a lane from the centre to each door, and an apron on
-    each side of each door."""
-    last = building.rooms - 1
-    out: dict[int, list[Footprint]] = {}
-    for room in range(building.rooms):
-        radius = params.end_clearance if room in (0, last) else params.lane_width
-        out[room] = [Footprint.disk(*building.centre(room), radius)]
-    for door in doors:
-        cx, cy = door.centre
-        for room in door.rooms:
-            heading = door.into(room)
-            ux, uy = math.cos(heading), math.sin(heading)
-            reach = building.wall / 2.0 + params.apron_depth / 2.0
-            out[room].append(Footprint.rectangle(Pose2D(cx + reach * ux, cy + reach * uy, heading), params.apron_depth,
-                                                 params.door_width + 2.0 * params.apron_margin))
-            hx, hy = building.centre(room)
-            length = math.hypot(cx - hx, cy - hy)
-            lane = Pose2D((cx + hx) / 2.0, (cy + hy) / 2.0, math.atan2(cy - hy, cx - hx))
-            out[room].append(Footprint.rectangle(lane, length + params.lane_width, params.lane_width))
-    return out
-
-
-def _mass(type_name: str, rng: np.random.Generator) -> float:
-    lo, hi = MASS_RANGES[type_name]
-    return round(float(rng.uniform(lo, hi)), 1)
-
-
-def blocker_entries(doors: Sequence[Door], blocked: Collection[int], approach: Mapping[int, int],
-                    eligible: Sequence[str], models: Models, rng: np.random.Generator) -> list[tuple[dict, Door]]:
-    """A movable entry, with its door, per blocked door (by ``Door.index``): a random type of
-    ``eligible`` named ``{type}_door_{k}``, centred in the doorway and turned by `blocking_yaw`
-    for a robot coming from the door's ``approach`` room."""
-    out = []
-    for door in (d for d in doors if d.index in blocked):
-        type_name = eligible[int(rng.integers(len(eligible)))]
-        far = door.rooms[1] if approach[door.index] == door.rooms[0] else door.rooms[0]
-        yaw, _ = blocking_yaw(models.types[type_name], door.into(far))
-        entry = {"name": f"{type_name}_{door.name}", "type": type_name,
-                 "pose": [door.centre[0], door.centre[1], yaw], "mass": _mass(type_name, rng)}
-        out.append((entry, door))
-    return out
-
-
-def place_clutter(count: int, building: Building, keep: Mapping[int, Sequence[Footprint]],
-                  params: GeneratorParams, models: Models, rng: np.random.Generator) -> list[dict]:
-    """``count`` clutter entries named ``{type}_{k}``: type by ``params.clutter_weights``,
-    then a random room, position (mm) and yaw until the footprint lies inside the room's
-    interior and at least ``object_gap`` (m) from the room's keep-clear floor and the
-    clutter placed before it.
-
-    Raises:
-        GenerationError: ``placement_tries`` poses in a row failed (the rooms are too full).
-    """
-    names = [n for n, _ in params.clutter_weights]
-    weights = np.array([w for _, w in params.clutter_weights], dtype=float)
-    weights /= weights.sum()
-    placed: dict[int, list[Footprint]] = {room: [] for room in range(building.rooms)}
-    counters = dict.fromkeys(names, 0)
-    gap = params.object_gap
-    out = []
-    for k in range(count):
-        type_name = names[int(rng.choice(len(names), p=weights))]
-        shape = models.types[type_name].shape
-        for _ in range(params.placement_tries):
-            room = int(rng.integers(building.rooms))
-            (x0, y0), (x1, y1) = building.interior(room)
-            pose = Pose2D(_r(rng.uniform(x0, x1), 3), _r(rng.uniform(y0, y1), 3), _r(rng.uniform(-math.pi, math.pi)))
-            fp = Footprint.of_shape(shape, pose)
-            if not fp.inside_rectangle((x0 + gap, y0 + gap), (x1 - gap, y1 - gap), 0.0):
-                continue
-            if all(separation(fp, other) >= gap for other in (*keep[room], *placed[room])):
-                break
-        else:
-            raise GenerationError(f"could not place clutter object {k + 1} of {count} ({type_name}) in "
-                                  f"{building.rooms} rooms of {building.side:g} m after "
-                                  f"{params.placement_tries} tries: the rooms are too full (ask for more rooms)")
-        placed[room].append(fp)
-        counters[type_name] += 1
-        out.append({"name": f"{type_name}_{counters[type_name]}", "type": type_name,
-                    "pose": [pose.x, pose.y, pose.yaw], "mass": _mass(type_name, rng)})
-    return out
-
-
-# --- the scene ----------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class GeneratedScene:
-    """A generated scene document (contract section 2) and what the generator knows of it.
-
-    Attributes:
-        document: the scene as plain dicts, lists, strings and floats.
-        building: the room grid.
-        doors: every door.
-        blockers: door blocker name -> its door.
-        approach: door blocker name -> the room the robot comes from (nearer the start).
-        expected_blocked: whether the door graph leaves no open route (start and goal are
-            then disconnected with every object in place).
-    """
-
-    document: dict
-    building: Building
-    doors: tuple[Door, ...]
-    blockers: Mapping[str, Door]
-    approach: Mapping[str, int]
-    expected_blocked: bool
-
-    def counts(self) -> dict[str, int]:
-        """Movable objects per type, by type name."""
-        out: dict[str, int] = {}
-        for entry in self.document["movable"]:
-            out[entry["type"]] = out.get(entry["type"], 0) + 1
-        return dict(sorted(out.items()))
-
-
-def draw_scene(params: GeneratorParams, models: Models, rng: np.random.Generator) -> GeneratedScene:
-    """One random scene, unchecked: rooms, doors, blocked doors, walls, blockers, clutter."""
-    rooms = params.room_count()
-    rows, cols = grid_shape(rooms)
-    building = Building(rows, cols, room_side(params, rooms), params.wall_thickness)
-    eligible = blocker_types(params, models)
-    pairs = door_pairs(building, params.extra_door_probability, rng)
-    blocked_pairs = choose_blocked(rooms, pairs, params.block_probability, params.objects, rng)
-    doors = place_doors(building, pairs, params, rng)
-    depth = depths(rooms, pairs, 0)
-    approach = {d.index: (d.rooms[0] if depth[d.rooms[0]] <= depth[d.rooms[1]] else d.rooms[1]) for d in doors}
-    blocked = {doors[i].index for i in blocked_pairs}
-    placed = blocker_entries(doors, blocked, approach, eligible, models, rng)
-    blockers = {entry["name"]: door for entry, door in placed}
-    movable = [entry for entry, _ in placed]
-    movable += place_clutter(params.objects - len(movable), building, keep_clear(building, doors, params),
-                             params, models, rng)
-    start, goal = building.centre(0), building.centre(rooms - 1)
-    sx, sy = building.size
-    description = (f"generated: {rows} x {cols} rooms of {building.side:g} x {building.side:g} m, "
-                   f"{plural(len(doors), 'door')} of {params.door_width:g} m ({len(blocked)} blocked), "
-                   f"{plural(params.objects, 'movable object')}")
-    document = {
-        "format": SCENE_FORMAT,
-        "name": params.name,
-        "description": description,
-        "bounds": [[0.0, 0.0], [sx, sy]],
-        "robot": {"model": params.robot, "start": [start[0], start[1], 0.0]},
-        "goal": [goal[0], goal[1], 0.0],
-        "fixed": wall_entries(building, doors, params.wall_height),
-        "movable": movable,
-    }
-    expected = route(rooms, pairs, set(range(len(pairs))) - set(blocked_pairs), 0, rooms - 1) is None
-    return GeneratedScene(document, building, doors, MappingProxyType(blockers),
-                          MappingProxyType({n: approach[d.index] for n, d in blockers.items()}), expected)
+def scene_text(checked: CheckedScene, command: str) -> str:
+    """The scene file of a checked scene made by ``command``."""
+    return scene_yaml(checked.generated.document, header(checked, command))

@@ -38,6 +38,9 @@ def solved(spec: RunSpec) -> RunOutcome:
         displaced=("chair",),
         sampler_calls={"walking-path": 3},
         sampler_successes={"walking-path": 2},
+        walk_bound_m=3.2,
+        walk_efficiency=1.25,
+        walk_efficiency_max=1.5,
     )
     return RunOutcome(row)
 

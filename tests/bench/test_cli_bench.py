@@ -62,20 +62,22 @@ def test_sweep_has_a_row_per_scene_strategy_cost_and_seed_with_the_catalogued_ou
     )
     for row in rows:
         if row.scene == "unsolvable":
-            assert row.status == "unsolvable" and row.shortest_walk_m is None and row.path_efficiency is None
+            assert row.status == "unsolvable" and row.walk_bound_m is None and row.walk_efficiency is None
             continue
         assert row.status == "solved", (row.key, row.reason)
         if (
             row.strategy == "task-graph"
         ):  # the catalogue's answer (other strategies may trade walking for a push)
             assert row.displaced == (() if row.scene == "free_walk" else ("red_chair_1",))
-        assert 0 < row.path_efficiency <= 1.03  # the shortest walk is within 3 % above the true one
+        assert row.walk_efficiency >= 1.0 - 1e-9  # walked over a lower bound of each walk
+        assert row.walk_efficiency_max is None or row.walk_efficiency_max >= 1.0 - 1e-9
         assert row.movables == (5 if row.scene == "free_walk" else 1)
         assert dict(row.sampler_calls)["walking-path"] >= dict(row.sampler_successes)["walking-path"] >= 1
         plan = json.loads((out / row.plan_file).read_text())
         assert plan["status"] == "solved" and plan["metrics"]["sampler_successes"] == dict(
             row.sampler_successes
         )
+        assert plan["metrics"]["walk_efficiency"] == pytest.approx(row.walk_efficiency)
 
 
 def test_report_has_a_table_line_per_group_and_embeds_its_pictures(sweep):

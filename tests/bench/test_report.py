@@ -29,7 +29,9 @@ def rows():
             displaced=("chair",),
             sampler_calls={"walking-path": 4},
             sampler_successes={"walking-path": 3},
-            path_efficiency=0.5,
+            walk_bound_m=cost / 1.25,
+            walk_efficiency=1.25,
+            walk_efficiency_max=1.5 + seed,
             plan_file=f"plans/{scene}.{seed}.json",
         )
 
@@ -40,6 +42,7 @@ def rows():
         spec_row(fake_spec("room", 3), "timeout", "time limit reached", planning_time_s=60.0),
         solved("room", 0, 5.0, 9.0, strategy="backtrack"),
         spec_row(fake_spec("wall"), "unsolvable", "disconnected: no door", planning_time_s=0.2),
+        spec_row(fake_spec("wall", 1), "failed", "gave up: no skeleton binds", planning_time_s=0.4),
     ]
 
 
@@ -60,6 +63,11 @@ def test_groups_have_success_rate_time_median_and_spread_and_cost_of_solved_runs
     assert room.displaced == ("chair",)
     assert room_backtrack.strategy == "backtrack" and room_backtrack.runs == 1
     assert wall.success_rate == 0 and wall.cost_value.median is None and wall.displaced is None
+    assert dict(wall.statuses) == {"unsolvable": 1, "failed": 1}  # a proof and a give-up, apart
+    assert list(dict(wall.statuses)) == ["unsolvable", "failed"]
+    assert room.walk_efficiency.median == pytest.approx(1.25)
+    assert (room.walk_efficiency_max.low, room.walk_efficiency_max.high) == (1.5, 3.5)
+    assert wall.walk_efficiency.median is None
     (total_tg, total_bt) = sampler_totals(rows(), ordering)
     assert (total_tg.strategy, total_tg.calls, total_tg.successes) == ("task-graph", 12, 9)
     assert total_bt.calls == 4
@@ -84,8 +92,13 @@ def test_report_files_hold_the_table_rows_and_the_plots(tmp_path):
         "| room | 2 | task-graph | distance | 4 | 75 % | 3 solved, 1 timeout | 2.50 | 1.00–60.00 | 11.00 |"
         in md
     )
-    assert "| wall | 2 | task-graph | distance | 1 | 0 % | 1 unsolvable | 0.20 |" in md
+    assert "| wall | 2 | task-graph | distance | 2 | 0 % | 1 unsolvable, 1 failed | 0.30 |" in md
     assert "| wall | task-graph | distance | 0 | unsolvable | 0.20 | disconnected: no door |" in md
+    assert "| wall | task-graph | distance | 1 | failed | 0.40 | gave up: no skeleton binds |" in md
+    header = next(line for line in md.splitlines() if line.startswith("| scene | objects"))
+    assert "| walk (m) | walk efficiency | worst walk | displaced |" in header
+    assert "| 11.00 | 1.25 | 3.50 | chair |" in md  # room, task-graph: median efficiency, worst walk
+    assert "*walk efficiency*: the distance walked divided by the summed lower bounds" in md
     assert "| task-graph | walking-path | 12 | 9 | 75 % |" in md
     assert "Made by `envmanip bench d.pddl room.yaml -o out`" in md
     assert "![Success rate](success_rate.png)" in md

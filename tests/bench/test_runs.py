@@ -9,11 +9,12 @@ from envmanip_tamp.bench.runs import (
     RunRow,
     SceneRef,
     names_from_option,
+    plan_row,
     run_matrix,
     spec_row,
-    with_shortest_walk,
 )
 from envmanip_tamp.errors import InputError
+from envmanip_tamp.plan.model import Metrics, Plan, WalkStep
 from tests.bench.conftest import fake_spec
 
 
@@ -69,11 +70,25 @@ def test_row_survives_json_and_keeps_counts_sorted():
         spec_row(fake_spec(), "crashed", "no such status")
 
 
-def test_path_efficiency_is_shortest_walk_over_walk_taken_for_solved_runs_only():
-    solved = spec_row(fake_spec(), "solved", None, walk_distance_m=8.0)
-    assert with_shortest_walk(solved, 6.0).path_efficiency == pytest.approx(0.75)
-    assert with_shortest_walk(solved, 6.0).shortest_walk_m == 6.0
-    assert with_shortest_walk(solved, None).path_efficiency is None
-    unsolvable = spec_row(fake_spec(), "unsolvable", "disconnected")
-    assert with_shortest_walk(unsolvable, None).path_efficiency is None
-    assert with_shortest_walk(spec_row(fake_spec(), "timeout", "slow"), 6.0).path_efficiency is None
+def test_a_plans_row_carries_its_walk_efficiency_and_a_failed_plan_is_a_failed_row():
+    solved = Plan(status="solved", scene="a", domain="envmanip", strategy="task-graph", cost="distance",
+                  seed=0,
+                  metrics=Metrics(cost=8.0, walk_distance=8.0, workload=0.0, walk_bound=6.4,
+                                  walk_efficiency=1.25, walk_efficiency_max=1.5),
+                  steps=(WalkStep("(walk q0 q1)", [(0.0, 0.0, 0.0), (8.0, 0.0, 0.0)]),))
+    row = plan_row(fake_spec(), solved, 1.0)
+    assert (row.walk_bound_m, row.walk_efficiency, row.walk_efficiency_max) == (6.4, 1.25, 1.5)
+    assert RunRow.from_dict(row.to_dict()) == row
+    failed = Plan(status="failed", reason="gave up: no skeleton binds", scene="a", domain="envmanip",
+                  strategy="backtrack", cost="distance", seed=0)
+    row = plan_row(fake_spec(), failed, 1.0)
+    assert (row.status, row.reason, row.walk_efficiency) == ("failed", "gave up: no skeleton binds", None)
+    assert not row.solved
+
+
+def test_rows_of_an_older_sweep_load_without_the_shortest_walk_they_had():
+    row = spec_row(fake_spec(), "solved", None, walk_distance_m=8.0)
+    old = {k: v for k, v in row.to_dict().items() if not k.startswith("walk_")}
+    old.update(walk_distance_m=8.0, shortest_walk_m=6.0, path_efficiency=0.75)
+    again = RunRow.from_dict(old)
+    assert again.walk_distance_m == 8.0 and again.walk_efficiency is None

@@ -38,7 +38,6 @@ def test_each_row_is_on_disk_when_its_run_ends_and_a_crash_does_not_stop_the_swe
         SPECS,
         store,
         executor("raises_on_second_scene"),
-        walks=lambda scene: 3.0,
         on_row=lambda done, total, row: seen.append(on_disk(tmp_path)),
     )
     assert seen == [
@@ -51,7 +50,7 @@ def test_each_row_is_on_disk_when_its_run_ends_and_a_crash_does_not_stop_the_swe
     crashed = read_rows(tmp_path / "results.json")[1]
     assert crashed.reason == "RuntimeError: boom in the planner"
     first = read_rows(tmp_path / "results.json")[0]
-    assert first.shortest_walk_m == 3.0 and first.path_efficiency == pytest.approx(0.75)
+    assert first.walk_efficiency == pytest.approx(1.25) and first.walk_efficiency_max == pytest.approx(1.5)
 
 
 def test_an_interrupted_sweep_keeps_its_finished_rows_and_resume_runs_only_the_rest(tmp_path, run_log):
@@ -63,7 +62,6 @@ def test_an_interrupted_sweep_keeps_its_finished_rows_and_resume_runs_only_the_r
             SPECS,
             ResultStore.open(tmp_path, resume=False),
             executor("solved"),
-            walks=lambda s: None,
             on_row=interrupt_after_first,
         )
     assert on_disk(tmp_path) == [("a", "solved")]
@@ -72,16 +70,14 @@ def test_an_interrupted_sweep_keeps_its_finished_rows_and_resume_runs_only_the_r
     with pytest.raises(InputError):  # without --resume, earlier results are not overwritten
         ResultStore.open(tmp_path, resume=False)
     resumed = ResultStore.open(tmp_path, resume=True)
-    summary = run_sweep(SPECS, resumed, executor("solved"), walks=lambda s: None)
+    summary = run_sweep(SPECS, resumed, executor("solved"))
     assert summary.ran == 2 and summary.skipped == 1
     assert sorted(on_disk(tmp_path)) == [("a", "solved"), ("b", "solved"), ("c", "solved")]
     starts = run_log.starts()
     assert starts.count("a task-graph distance seed 0") == 1  # run once, before the interrupt
     assert set(starts) == {s.label for s in SPECS}  # (b may have begun before the interrupt killed it)
 
-    again = run_sweep(
-        SPECS, ResultStore.open(tmp_path, resume=True), executor("solved"), walks=lambda s: None
-    )
+    again = run_sweep(SPECS, ResultStore.open(tmp_path, resume=True), executor("solved"))
     assert again.ran == 0 and again.skipped == 3
     assert run_log.starts() == starts
 

@@ -152,7 +152,7 @@ def test_sampler_calls_are_read_only_and_sorted():
 
 
 def test_unsolved_plans_have_no_steps_key_and_read_back(tmp_path):
-    for status in ("unsolvable", "timeout"):
+    for status in ("unsolvable", "failed", "timeout"):
         plan = Plan(
             status=status,
             reason="start and goal are disconnected with every object removed",
@@ -168,6 +168,52 @@ def test_unsolved_plans_have_no_steps_key_and_read_back(tmp_path):
         assert "steps" not in data and data["metrics"]["cost"] is None and data["displaced"] == []
         write_plan(plan, tmp_path / f"{status}.json")
         assert read_plan(tmp_path / f"{status}.json") == plan
+
+
+def test_a_failed_plan_file_reads_back_and_needs_a_reason_and_no_steps(tmp_path):
+    plan = Plan(status="failed", reason="gave up: no skeleton binds within 6 sampler calls per instance",
+                scene="doorway", domain="envmanip", strategy="backtrack", cost="distance", seed=0,
+                metrics=Metrics(planning_time_s=3.5, sampler_calls={"path": 9}))
+    write_plan(plan, tmp_path / "failed.json")
+    again = read_plan(tmp_path / "failed.json")
+    assert again == plan and again.status == "failed" and not again.solved
+    assert json.loads((tmp_path / "failed.json").read_text())["status"] == "failed"
+    data = json.loads(plan_to_json(plan))
+    data["reason"] = None
+    assert problems_of(data, tmp_path) == [
+        f"{tmp_path / 'plan.json'}: reason: a failed plan needs a reason, found None "
+        "(expected a non-empty string saying why there is no plan)"
+    ]
+    data = fixture_data()
+    data.update(status="failed", reason="gave up")
+    assert any("steps: a failed plan has no steps" in p for p in problems_of(data, tmp_path))
+    with pytest.raises(ValueError):
+        small_plan(status="failed", reason="gave up")  # steps in a failed plan
+    with pytest.raises(ValueError):
+        small_plan(status="failed", reason=None, steps=(), displaced=())
+
+
+def test_walk_efficiency_metrics_round_trip_and_older_plans_load_without_them(tmp_path):
+    metrics = Metrics(cost=2.0, walk_distance=2.0, workload=3.0, planning_time_s=0.25,
+                      sampler_calls={"stance": 1, "path": 4}, walk_bound=1.6, walk_efficiency=1.25,
+                      walk_efficiency_max=1.5)
+    plan = small_plan(metrics=metrics)
+    write_plan(plan, tmp_path / "p.json")
+    again = read_plan(tmp_path / "p.json")
+    assert again == plan and hash(again.metrics) == hash(metrics)
+    written = json.loads((tmp_path / "p.json").read_text())["metrics"]
+    assert [written[k] for k in ("walk_bound", "walk_efficiency", "walk_efficiency_max")] == [1.6, 1.25, 1.5]
+    # the bound recorded as 0 (no walking): the ratios are null, written so and read back
+    still = small_plan(metrics=Metrics(cost=2.0, walk_distance=2.0, workload=3.0, walk_bound=0.0))
+    data = json.loads(plan_to_json(still))["metrics"]
+    assert data["walk_bound"] == 0.0
+    assert data["walk_efficiency"] is None and data["walk_efficiency_max"] is None
+    assert plan_from_json(plan_to_json(still)) == still
+    # a plan written before the walk efficiency existed: no keys, None, written back unchanged
+    old = read_plan(SOLVED)
+    m = old.metrics
+    assert (m.walk_bound, m.walk_efficiency, m.walk_efficiency_max) == (None, None, None)
+    assert "walk_efficiency" not in plan_to_json(old)
 
 
 def test_unsolved_plan_with_empty_steps_list_is_accepted(tmp_path):
@@ -228,6 +274,9 @@ def test_plan_helpers():
         lambda: Metrics(planning_time_s=-1.0),
         lambda: Metrics(cost=math.inf),
         lambda: Metrics(sampler_calls={"ik": -1}),
+        lambda: Metrics(walk_bound=-1.0),
+        lambda: Metrics(walk_efficiency=0.0),
+        lambda: Metrics(walk_efficiency_max=math.nan),
     ],
 )
 def test_model_rejects_wrong_values(build):
@@ -317,6 +366,11 @@ REJECTIONS = [
     ),
     ("metrics string", _set(["metrics", "workload"], "4.5"), "metrics.workload: not a number"),
     ("metrics unknown", _set(["metrics", "energy"], 1.0), "metrics.energy: unknown field"),
+    ("walk bound", _set(["metrics", "walk_bound"], -0.5), "metrics.walk_bound: must be at least 0"),
+    ("walk efficiency", _set(["metrics", "walk_efficiency"], 0.0),
+     "metrics.walk_efficiency: must be positive"),
+    ("worst walk", _set(["metrics", "walk_efficiency_max"], "1.2"),
+     "metrics.walk_efficiency_max: not a number"),
     (
         "sampler calls",
         _set(["metrics", "sampler_calls", "path"], 1.5),

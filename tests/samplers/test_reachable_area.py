@@ -1,5 +1,7 @@
 """The reachable area (paper Fig. 6): a coarse map built for real, its cells re-solved by the
-IK sampler, its cache (round trip, key, stale and broken files) and its drawing."""
+IK sampler, its cache (round trip, key, stale and broken files), the map shipped for the
+built-in robot (used without building, key up to date, reproduced by the tool) and its
+drawing."""
 
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from envmanip_tamp.samplers.reachable_area import (
     load_reachable_area,
     mirror_joints,
     save_reachable_area,
+    shipped_path,
     to_stance_frame,
 )
 from envmanip_tamp.samplers.whole_body_ik import (
@@ -32,7 +35,7 @@ from envmanip_tamp.samplers.whole_body_ik import (
     seed_from_area,
     solve_grasp_posture,
 )
-from envmanip_tamp.world.robot import load_robot_description
+from envmanip_tamp.world.robot import RobotDescription, load_robot_description
 from envmanip_tamp.world.shapes import Pose2D
 
 GEOMETRY = Path(__file__).resolve().parents[2] / "geometry"
@@ -45,6 +48,24 @@ def robot() -> PinocchioRobot:
     description = load_robot_description(GEOMETRY / "robots" / "hrp2.yaml",
                                          allowed_roots=[GEOMETRY])
     return PinocchioRobot(description)
+
+
+def no_build(*args, **kwargs):
+    raise AssertionError("the reachable area should have been loaded, not built")
+
+
+def copied_robot(folder: Path, *, with_map: bool = True) -> Path:
+    """hrp2's description and URDF (and its shipped map) copied to ``folder/robots``; the
+    description file's path."""
+    robots = folder / "robots"
+    robots.mkdir(parents=True)
+    for name in ("hrp2.yaml", "hrp2.urdf") + (("hrp2.reachable.npz",) if with_map else ()):
+        shutil.copy(GEOMETRY / "robots" / name, robots / name)
+    return robots / "hrp2.yaml"
+
+
+def load_copied(path: Path) -> RobotDescription:
+    return load_robot_description(path, allowed_roots=[path.parent.parent])
 
 
 @pytest.fixture(scope="module")
@@ -153,10 +174,6 @@ def test_cache_round_trip(area, tmp_path):
 
 def test_load_or_build_uses_the_cache(area, robot, tmp_path, monkeypatch):
     save_reachable_area(area, cache_path(robot.description, GRID, tmp_path))
-
-    def no_build(*args, **kwargs):
-        raise AssertionError("the cached map should have been used")
-
     monkeypatch.setattr(ra, "build_reachable_area", no_build)
     assert load_or_build(robot, tmp_path, grid=GRID) == area
 
@@ -206,6 +223,66 @@ def test_broken_cache_files_are_ignored(tmp_path):
     assert load_reachable_area(path) is None
 
 
+def corruptions(data: bytes) -> dict[str, bytes]:
+    """Damaged copies of a map file: truncated at several points, a byte flipped inside the
+    postures, the same length of zeros."""
+    middle = bytearray(data)
+    middle[len(data) // 2] ^= 0xFF
+    return {"empty": b"", "header only": data[:30], "half": data[:len(data) // 2],
+            "all but the last byte": data[:-1], "a flipped byte": bytes(middle),
+            "zeros": bytes(len(data))}
+
+
+def test_damaged_files_are_ignored(area, robot, tmp_path):
+    path = tmp_path / "map.npz"
+    save_reachable_area(area, path, mirror=mirror_joints(robot))
+    for name, data in corruptions(path.read_bytes()).items():
+        path.write_bytes(data)
+        assert load_reachable_area(path, area.robot_hash) is None, name
+
+
+def test_a_damaged_cache_file_falls_back_to_the_shipped_map(robot, tmp_path, monkeypatch):
+    shipped = load_reachable_area(shipped_path(robot.description))
+    cached = cache_path(robot.description, GridSpec(), tmp_path)
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    monkeypatch.setattr(ra, "build_reachable_area", no_build)
+    for name, data in corruptions(shipped_path(robot.description).read_bytes()).items():
+        cached.write_bytes(data)
+        assert load_or_build(robot, tmp_path) == shipped, name
+        assert cached.read_bytes() == data  # left alone
+
+
+def test_the_file_format(area, robot, tmp_path):
+    """The same map gives the same bytes; with the robot's mirror the left postures are
+    stored as the right ones' image, and a left hand that is not the mirror image is stored
+    in full; files of the earlier layout (plain float32 postures) still load."""
+    mirror = mirror_joints(robot)
+    save_reachable_area(area, tmp_path / "a.npz", mirror=mirror)
+    save_reachable_area(load_reachable_area(tmp_path / "a.npz"), tmp_path / "b.npz", mirror=mirror)
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    with np.load(tmp_path / "a.npz") as data:
+        assert "mirror_left" in data and "postures_left_planes" not in data
+    save_reachable_area(area, tmp_path / "plain.npz")
+    assert load_reachable_area(tmp_path / "plain.npz") == area
+    with np.load(tmp_path / "plain.npz") as data:
+        assert "mirror_left" not in data and "postures_left_planes" in data
+
+    postures = {hand: np.array(area.postures[hand]) for hand in area.maps}
+    postures["left"][0, 7] += 0.25
+    uneven = ReachableArea(area.grid, area.maps, area.robot_hash, area.robot_name, postures)
+    save_reachable_area(uneven, tmp_path / "uneven.npz", mirror=mirror)
+    assert load_reachable_area(tmp_path / "uneven.npz") == uneven != area
+
+    grid = area.grid
+    np.savez_compressed(
+        tmp_path / "earlier.npz", key=np.array(area.robot_hash), robot=np.array("hrp2"),
+        version=np.array(ra.ALGORITHM_VERSION), ranges=np.array([grid.x, grid.y, grid.z]),
+        step=np.array(grid.step), hands=np.array(list(area.maps)),
+        **{f"map_{hand}": np.packbits(area.maps[hand], axis=None) for hand in area.maps},
+        **{f"postures_{hand}": area.postures[hand] for hand in area.maps})
+    assert load_reachable_area(tmp_path / "earlier.npz", area.robot_hash) == area
+
+
 def test_default_cache_dir(monkeypatch, tmp_path):
     monkeypatch.setenv("ENVMANIP_CACHE", str(tmp_path / "a"))
     assert default_cache_dir() == tmp_path / "a"
@@ -215,6 +292,97 @@ def test_default_cache_dir(monkeypatch, tmp_path):
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path))
     assert default_cache_dir() == tmp_path / ".cache" / "envmanip-tamp"
+
+
+# --- the map shipped for the built-in robot ------------------------------------------------
+
+BUILTIN_ROBOTS = sorted(path.stem for path in (GEOMETRY / "robots").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("name", BUILTIN_ROBOTS)
+def test_the_shipped_map_is_for_the_current_robot_files(name):
+    description = load_robot_description(GEOMETRY / "robots" / f"{name}.yaml",
+                                         allowed_roots=[GEOMETRY])
+    shipped = load_reachable_area(shipped_path(description))
+    assert shipped is not None, f"{shipped_path(description)} is missing or unreadable"
+    assert shipped.robot_hash == cache_key(description, GridSpec()), (
+        f"{name}'s files (or the map's algorithm) changed since its map was shipped: run "
+        f"python tools/build_reachable_area.py {name} --ship")
+    assert shipped.grid == GridSpec() and shipped.postures is not None
+
+
+def test_a_fresh_cache_loads_the_shipped_map_without_building(robot, tmp_path, monkeypatch):
+    """A first run on a new machine: nothing is built, nothing written; the map is whole
+    (both hands, the left mirrored from the right) and its postures reach their cells."""
+    fresh = tmp_path / "fresh"
+    monkeypatch.setenv("ENVMANIP_CACHE", str(fresh))
+    monkeypatch.setattr(ra, "build_reachable_area", no_build)
+    area = load_or_build(robot)
+    assert not fresh.exists()
+    assert area.robot_hash == cache_key(robot.description, GridSpec()) and area.grid == GridSpec()
+    assert np.array_equal(area.maps["left"], area.maps["right"][:, ::-1, :])
+    assert area.count("right") > 0.5 * area.maps["right"].size
+    rng = np.random.default_rng(5)
+    standing = robot.foot_sole_poses(robot.nominal_configuration())
+    for hand in area.maps:
+        cells = area.points(hand)
+        assert area.postures[hand].shape == (len(cells), robot.nq)
+        for centre in cells[rng.choice(len(cells), size=10, replace=False)]:
+            q = area.posture(hand, centre)
+            assert np.linalg.norm(robot.hand_poses(q)[hand].translation - centre) < 0.005
+            for side, pose in robot.foot_sole_poses(q).items():
+                assert np.linalg.norm(pose.translation - standing[side].translation) < 0.001
+            assert robot.com_margin(q) >= 0.02 - 1e-6
+
+
+def test_a_shipped_map_counts_by_content_not_by_place(tmp_path, monkeypatch):
+    """The shipped map beside a copy of the robot is used; beside an edited copy it is stale:
+    the map is built (here: the builder is called)."""
+    monkeypatch.setenv("ENVMANIP_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(ra, "build_reachable_area", no_build)
+    copy = copied_robot(tmp_path / "same")
+    assert load_or_build(PinocchioRobot(load_copied(copy))).count("right") > 0
+
+    edited = copied_robot(tmp_path / "edited")
+    with open(edited, "a", encoding="utf-8") as handle:
+        handle.write("# edited\n")
+    with pytest.raises(AssertionError, match="not built"):
+        load_or_build(PinocchioRobot(load_copied(edited)))
+
+
+def test_the_tool_ships_the_map_byte_for_byte(tmp_path, capsys):
+    """``--ship`` beside a copy of the robot, from a map in the cache, writes the very bytes
+    that are shipped; a second run finds it; ``--step`` does not go with ``--ship``."""
+    import runpy
+
+    tool = runpy.run_path(str(Path(__file__).resolve().parents[2] / "tools"
+                              / "build_reachable_area.py"))
+    copy = copied_robot(tmp_path, with_map=False)
+    cached = cache_path(load_copied(copy), GridSpec(), tmp_path / "cache")
+    cached.parent.mkdir()
+    shutil.copy(GEOMETRY / "robots" / "hrp2.reachable.npz", cached)
+    args = [str(copy), "--ship", "--cache-dir", str(tmp_path / "cache")]
+    assert tool["main"](args) == 0
+    assert "taken from the cache" in capsys.readouterr().out
+    written = copy.with_name("hrp2.reachable.npz")
+    assert written.read_bytes() == (GEOMETRY / "robots" / "hrp2.reachable.npz").read_bytes()
+    assert tool["main"](args) == 0
+    assert "already shipped" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_:
+        tool["main"](args + ["--step", "0.1"])
+    assert exit_.value.code == 2
+
+
+@pytest.mark.slow
+def test_a_rebuild_gives_the_shipped_map_bit_for_bit(robot):
+    """The build is deterministic: rebuilding hrp2's map (about 40 s on two cores) gives the
+    shipped cells and postures exactly, and so the shipped file's bytes."""
+    shipped = load_reachable_area(shipped_path(robot.description))
+    rebuilt = build_reachable_area(robot)
+    for hand in rebuilt.maps:
+        assert np.array_equal(rebuilt.maps[hand], shipped.maps[hand]), hand
+        assert np.array_equal(rebuilt.postures[hand], shipped.postures[hand]), hand
+    assert rebuilt == shipped
 
 
 # --- drawing -------------------------------------------------------------------------------

@@ -283,31 +283,37 @@ DETERMINISM_SCRIPT = textwrap.dedent("""
     from envmanip_tamp.world.footprint import Footprint
     from envmanip_tamp.world.shapes import Box, Pose2D
     seed_ompl(int(sys.argv[1]))
+    planner = sys.argv[2]
     def box(x, y, sx, sy, yaw=0.0):
         return Footprint.of_shape(Box((sx, sy, 1.0)), Pose2D(x, y, yaw))
     world = FootprintWalkingWorld(((0, 0), (6, 4)), (0.36, 0.62), {{
         "a": box(2.0, 1.2, 0.1, 2.4), "b": box(4.0, 2.8, 0.1, 2.4), "c": Footprint.disk(3.0, 2.0, 0.3)}})
     cache, out = WalkingCache(), []
     for k, goal in enumerate([Pose2D(5.3, 0.6, 0.0), GoalRegion(5.3, 3.4, 0.1, None), Pose2D(1.0, 3.5, 2.0)]):
-        o = sample_walking_path(world, Pose2D(0.6, 0.6, 0.0), goal, rng=np.random.default_rng(k), cache=cache)
+        o = sample_walking_path(world, Pose2D(0.6, 0.6, 0.0), goal, rng=np.random.default_rng(k), cache=cache,
+                                planner=planner)
         out.append(o.value.waypoints if o.ok else str(o.failure))
     print(json.dumps(out))
 """)
 
 
-def test_same_seed_same_paths_across_processes(tmp_path):
+@pytest.mark.parametrize("planner", ["lattice", "rrtconnect"])
+def test_same_seed_same_paths_across_processes(tmp_path, planner):
     script = tmp_path / "plan.py"
     script.write_text(DETERMINISM_SCRIPT.format(repo=str(REPO)))
 
     def run(seed: int) -> list:
-        done = subprocess.run([sys.executable, str(script), str(seed)], capture_output=True, text=True,
+        done = subprocess.run([sys.executable, str(script), str(seed), planner], capture_output=True, text=True,
                               timeout=120, check=True)
         return json.loads(done.stdout.strip().splitlines()[-1])
 
     first, second = run(7), run(7)
     assert first == second
     assert all(isinstance(p, list) and len(p) >= 2 for p in first)
-    assert first != run(8)  # the seed matters (three nontrivial plans all equal would be a fluke)
+    if planner == "rrtconnect":
+        assert first != run(8)  # the seed matters (three nontrivial plans all equal would be a fluke)
+    else:
+        assert first == run(8)  # the lattice search draws nothing at random
 
 
 # --- the sampler --------------------------------------------------------------------------

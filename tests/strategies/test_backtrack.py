@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -60,6 +61,31 @@ def test_a_used_instance_is_not_offered_again_until_the_next_level(doorway):
     assert k.offered(walk.key, 2)
     k.failed[walk.key] = 2
     assert not k.offered(walk.key, 2)
+
+
+class _NoSkeleton:
+    plan = None
+    reason = "no plan within 50000 expansions"
+
+
+def test_running_out_of_levels_is_failed_not_unsolvable(doorway, monkeypatch):
+    import envmanip_tamp.strategies.backtrack as backtrack
+
+    monkeypatch.setattr(backtrack, "plan_search", lambda *args, **kwargs: _NoSkeleton())
+    monkeypatch.setattr(backtrack, "MAX_LEVEL", 2)
+    result = backtrack.solve_backtrack(doorway, "distance", deadline=time.perf_counter() + 60.0)
+    assert result.status == "failed" and result.refinement is None
+    assert result.reason.startswith("gave up: no skeleton binds within 2 sampler calls per instance")
+    assert "no plan within 50000 expansions" in result.reason
+
+
+def test_running_out_of_rounds_is_failed_not_a_timeout(doorway, monkeypatch):
+    import envmanip_tamp.strategies.backtrack as backtrack
+
+    monkeypatch.setattr(backtrack, "MAX_ROUNDS", 0)
+    result = backtrack.solve_backtrack(doorway, "distance", deadline=time.perf_counter() + 60.0)
+    assert (result.status, result.reason) == ("failed", "gave up: 0 skeletons tried, none bound into a valid "
+                                                        "plan (level 1)")
 
 
 def run_cli(scene: str, cost: str, tmp_path, seed: int = 0):

@@ -21,7 +21,7 @@ def test_a_route_whose_plan_fails_validation_is_recorded_and_not_reported(doorwa
     doorway.check_plan = rejecting(checked)
     result = solve_task_graph(doorway, "distance", deadline=time.perf_counter() + 60)
     assert checked, "the strategy never asked for validation"
-    assert result.status == "unsolvable"
+    assert result.status == "failed"  # given up without a proof: never "unsolvable"
     assert "fails validation" in result.reason and "injected" in result.reason
     assert all("fails validation" in why for _, why in result.attempts)
 
@@ -31,7 +31,7 @@ def test_backtrack_never_reports_a_plan_that_fails_validation(doorway):
     doorway.check_plan = rejecting(checked)
     result = solve_backtrack(doorway, "distance", deadline=time.perf_counter() + 8.0)
     assert checked, "the strategy never asked for validation"
-    assert result.status in ("timeout", "unsolvable")
+    assert result.status in ("timeout", "failed")
 
 
 def test_a_plan_that_passes_validation_is_reported(doorway):

@@ -50,10 +50,10 @@ def test_unsolvable_scene_is_proven_so_at_once():
     assert time.perf_counter() - start < 60  # a proof, not a timeout (the speed is benchmarked)
 
 
-def test_non_monotone_scene_has_no_task_graph_plan_and_says_why():
+def test_non_monotone_scene_has_no_task_graph_plan_and_says_why_without_claiming_a_proof():
     _, plan = run("non_monotone.yaml", "distance")
-    assert plan.status == "unsolvable"
-    assert plan.reason.startswith("no route") and "table_1" in plan.reason
+    assert plan.status == "failed"  # a plan exists (backtrack finds it): never "unsolvable"
+    assert plan.reason.startswith("every task-graph route failed") and "table_1" in plan.reason
 
 
 def test_same_seed_same_plan_byte_for_byte_apart_from_timings(tmp_path):

@@ -175,9 +175,10 @@ def test_walking_distances_of_the_arcs_alone_equal_the_dense_ones(name):
     fixed = [Footprint.of_shape(f.shape, f.pose) for f in scene.fixed]
     anchors = [(scene.start.x, scene.start.y), *((o.pose.x, o.pose.y) for o in scene.movable),
                (scene.goal.x, scene.goal.y)]
-    dense = _walking_distances(fixed, scene.bounds, anchors)
+    radius = min(scene.robot.footprint) / 2.0  # the disc the task graph measures walks with
+    dense = _walking_distances(fixed, scene.bounds, anchors, radius=radius)
     pairs = {(i, j) for i in range(len(anchors)) for j in range(i + 1, len(anchors)) if (i + j) % 3 == 0}
-    sparse = _walking_distances(fixed, scene.bounds, anchors, pairs=pairs)
+    sparse = _walking_distances(fixed, scene.bounds, anchors, pairs=pairs, radius=radius)
     for i, j in pairs:
         assert sparse[i, j] == pytest.approx(dense[i, j], abs=1e-9)
         assert sparse[j, i] == pytest.approx(dense[j, i], abs=1e-9)

@@ -1,4 +1,4 @@
-"""The scene generator's drawing (`envmanip_tamp.world.generate`): reproducible from its seed,
+"""The ``rooms`` family's drawing (`envmanip_tamp.world.generate_rooms`): reproducible from its seed,
 exactly the objects asked for, of the built-in types with masses in range, clear of the walls
 and of each other, door blockers standing in doorways they shut, every route from the first
 room to the last cut by them, and a document the scene loader accepts."""
@@ -13,16 +13,9 @@ import pytest
 import yaml
 
 from envmanip_tamp.world.footprint import Footprint, separation
-from envmanip_tamp.world.generate import (
-    MASS_RANGES,
-    GenerationError,
-    GeneratorParams,
-    ParameterError,
-    draw_scene,
-    grid_shape,
-    load_models,
-    route,
-)
+from envmanip_tamp.world.generate import FAMILIES, command_line, family
+from envmanip_tamp.world.generate_parts import MASS_RANGES, GenerationError, ParameterError, load_models
+from envmanip_tamp.world.generate_rooms import RoomsParams, draw_rooms, grid_shape, route
 from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Box, Pose2D
 from envmanip_tamp.world.yamlio import NAME_PATTERN
@@ -35,7 +28,7 @@ def models():
 
 
 def draw(models, seed: int = 0, **params):
-    return draw_scene(GeneratorParams(**{"objects": 40, **params}), models, np.random.default_rng(seed))
+    return draw_rooms(RoomsParams(**{"objects": 40, **params}), models, np.random.default_rng(seed))
 
 
 def footprints(generated, models):
@@ -89,7 +82,7 @@ def test_no_object_overlaps_the_walls_or_another_object_or_leaves_the_bounds(mod
 
 def test_start_is_in_the_first_room_and_goal_in_the_last(models):
     generated = draw(models, 0, objects=50, rooms=6)
-    b, doc = generated.building, generated.document
+    b, doc = generated.layout, generated.document
     (x0, y0), (x1, y1) = b.interior(0)
     assert x0 < doc["robot"]["start"][0] < x1 and y0 < doc["robot"]["start"][1] < y1
     (x0, y0), (x1, y1) = b.interior(b.rooms - 1)
@@ -102,7 +95,7 @@ def test_the_blockers_cut_every_route_of_the_door_graph_and_only_they(models):
         generated = draw(models, seed, objects=100)
         pairs = [d.rooms for d in generated.doors]
         blocked = {d.index - 1 for d in generated.blockers.values()}
-        rooms = generated.building.rooms
+        rooms = generated.layout.rooms
         assert route(rooms, pairs, set(range(len(pairs))), 0, rooms - 1) is not None
         assert route(rooms, pairs, set(range(len(pairs))) - blocked, 0, rooms - 1) is None
         assert generated.expected_blocked
@@ -134,12 +127,12 @@ def test_walls_leave_each_doorway_open_and_nothing_else(models):
 
 
 def test_rooms_and_floor_grow_with_the_number_of_objects(models):
-    shapes = {n: draw(models, 0, objects=n).building for n in (10, 30, 100, 300)}
+    shapes = {n: draw(models, 0, objects=n).layout for n in (10, 30, 100, 300)}
     assert [(b.rows, b.cols) for b in shapes.values()] == [(1, 2), (1, 3), (3, 3), (5, 5)]
     floor = {n: b.rooms * b.side ** 2 for n, b in shapes.items()}
     assert floor[10] < floor[30] < floor[100] < floor[300]
     assert 2.0 <= floor[300] / 300 <= 4.0  # about the same floor per object at every size
-    assert draw(models, 0, objects=40, rooms=2).building.side > draw(models, 0, objects=10, rooms=2).building.side
+    assert draw(models, 0, objects=40, rooms=2).layout.side > draw(models, 0, objects=10, rooms=2).layout.side
 
 
 def test_grid_shape_is_the_squarest_factorisation():
@@ -159,7 +152,7 @@ def test_the_document_loads_as_a_scene(models, tmp_path):
                                  {"door_width": -0.9}, {"name": "has space"}, {"clutter_weights": ()}])
 def test_bad_parameters_are_refused(bad):
     with pytest.raises(ParameterError):
-        GeneratorParams(**{"objects": 10, **bad})
+        RoomsParams(**{"objects": 10, **bad})
 
 
 def test_a_doorway_no_blocker_can_shut_is_refused(models):
@@ -170,3 +163,21 @@ def test_a_doorway_no_blocker_can_shut_is_refused(models):
 def test_rooms_too_full_for_the_clutter_fail_with_a_clear_error(models):
     with pytest.raises(GenerationError, match="too full"):
         draw(models, 0, objects=80, rooms=2, floor_per_object=0.1, reserved_floor=4.0, placement_tries=50)
+
+
+def test_the_families_are_registered_by_name_and_an_unknown_one_lists_them():
+    assert list(FAMILIES) == ["rooms", "walls"]
+    assert family("walls").params is not family("rooms").params
+    with pytest.raises(ParameterError, match=r"unknown scene family 'room' \(expected one of rooms, walls\)"):
+        family("room")
+
+
+def test_the_command_line_leaves_out_the_default_family_and_defaults():
+    assert (command_line("rooms", 30, 0, "out.yaml", options={"rooms": None, "door_width": 0.9})
+            == "python tools/generate_scene.py --objects 30 --seed 0 -o out.yaml")
+    assert (command_line("rooms", 6, 3, "o.yaml", options={"door_width": 1.0, "rooms": 2}, grasps=False)
+            == "python tools/generate_scene.py --objects 6 --seed 3 --rooms 2 --door-width 1.0 --no-grasp-check "
+               "-o o.yaml")
+    assert (command_line("walls", 60, 2, "w.yaml", options={"floor": (30, 20.5)}, name="big")
+            == "python tools/generate_scene.py --family walls --objects 60 --seed 2 --floor 30 20.5 --name big "
+               "-o w.yaml")
