@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -57,6 +58,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from envmanip_tamp.planner import solve
     from envmanip_tamp.world.inputs import load_inputs
 
+    started = time.perf_counter()  # the time limit bounds the whole run, reading the inputs included
     plan_out = _output(args.output, "-o", ".json")
     picture = _output(args.render, "--render", ".png")
     if not args.time_limit > 0:
@@ -64,7 +66,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                             expected="a time limit > 0 s")
     inputs = load_inputs(Path(args.domain), Path(args.scene))
     plan = solve(inputs, strategy=args.strategy, cost=args.cost, seed=args.seed, time_limit_s=args.time_limit,
-                 progress=_progress_bar("reachable area"))
+                 progress=_progress_bar("reachable area"), walk_planner=args.walk_planner, started=started)
     m = plan.metrics
     print(f"{plan.status}: scene '{plan.scene}', strategy {plan.strategy}, cost {plan.cost}, seed {plan.seed}")
     if plan.status == "solved":
@@ -254,8 +256,9 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    from envmanip_tamp.strategies.registry import STRATEGIES
     from envmanip_tamp.planner import COST_VALUES
+    from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
+    from envmanip_tamp.strategies.registry import STRATEGIES
 
     solve = sub.add_parser("solve", help="plan: which objects to displace, where, and how")
     solve.add_argument("domain", metavar="DOMAIN", help="PDDL domain file (domains/envmanip.pddl)")
@@ -264,6 +267,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="search strategy (default: task-graph)")
     solve.add_argument("--cost", choices=list(COST_VALUES), default="distance",
                        help="cost criterion (default: distance)")
+    solve.add_argument("--walk-planner", choices=list(walk_planners()), default=LATTICE,
+                       help="walking paths: the configuration lattice (default) or an OMPL planner")
     solve.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     solve.add_argument("--time-limit", type=float, default=60.0, metavar="S",
                        help="planning time limit in seconds (default: 60)")

@@ -14,6 +14,7 @@ from dataclasses import replace
 
 from envmanip_tamp.backends.ompl_planning import seed_ompl
 from envmanip_tamp.errors import EnvmanipError
+from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
 from envmanip_tamp.plan.model import Metrics, Plan
 from envmanip_tamp.plan.walk_bound import walk_efficiency
 from envmanip_tamp.strategies.context import PlanningContext
@@ -35,7 +36,7 @@ class InvalidPlanError(EnvmanipError):
 
 
 def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: float,
-          progress=None) -> Plan:
+          progress=None, walk_planner: str = LATTICE, started: float | None = None) -> Plan:
     """Plan for ``inputs``.
 
     The plan's status is ``solved``; ``unsolvable`` (proved: the reason states the proof);
@@ -49,15 +50,21 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
         cost: a name in ``COST_VALUES``.
         seed: seeds the run's random generator and OMPL (once per process).
         time_limit_s: wall-clock seconds for planning (building the world included).
+        walk_planner: a name of `envmanip_tamp.samplers.walking_path.walk_planners`.
+        started: the ``time.perf_counter()`` value at which the run began (the command line
+            passes its own start, so that reading the inputs counts too); default: now. The
+            deadline is ``started + time_limit_s``.
     """
     from envmanip_tamp.plan.validate import validate_plan
 
-    started = time.perf_counter()
+    if walk_planner not in walk_planners():
+        raise EnvmanipError(f"unknown walking planner {walk_planner!r}; known: {', '.join(walk_planners())}")
+    started = time.perf_counter() if started is None else started
     deadline = started + time_limit_s
     seed_ompl(seed)
     search = strategy_named(strategy)
     scene = inputs.scene
-    ctx = PlanningContext.build(scene, seed=seed, domain=inputs.domain, progress=progress)
+    ctx = PlanningContext.build(scene, seed=seed, domain=inputs.domain, progress=progress, walk_planner=walk_planner)
     common = dict(scene=scene.name, domain=inputs.domain.name, strategy=strategy, cost=cost, seed=seed,
                   joint_names=tuple(ctx.robot.joint_names))
     passed: list[object] = []

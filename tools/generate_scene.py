@@ -93,11 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="movable objects in all, door blockers included")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--rooms", type=int, default=None, metavar="R",
-                        help=f"rooms: rooms (>= 2; default one per {DEFAULTS.objects_per_room:g} objects)")
+                        help=f"rooms family: rooms in all (>= 2; default one per "
+                             f"{DEFAULTS.objects_per_room:g} objects)")
     parser.add_argument("--door-width", type=float, default=None, metavar="M",
-                        help=f"rooms: doorway width, m (default {DEFAULTS.door_width:g})")
+                        help=f"rooms family: doorway width, m (default {DEFAULTS.door_width:g})")
     parser.add_argument("--floor", type=float, nargs=2, default=None, metavar=("W", "H"),
-                        help="walls: the floor, m, long side first (default: sized from --objects, "
+                        help="walls family: the floor, m, long side first (default: sized from --objects, "
                              "14 x 10 to 30 x 20)")
     parser.add_argument("--name", default=None, help="scene name (default: the output file's stem)")
     parser.add_argument("--domain", default=None, metavar="DOMAIN",

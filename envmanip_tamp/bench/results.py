@@ -1,12 +1,13 @@
 """A sweep's results on disk: ``results.json``, ``results.csv`` and the plans, kept current.
 
 Each finished run is added at once: its plan (if any) is written to
-``plans/SCENE.STRATEGY.COST.seedN.json``, then both tables are rewritten whole, each
+``plans/SCENE.STRATEGY.WALK_PLANNER.COST.seedN.json``, then both tables are rewritten whole, each
 atomically (`envmanip_tamp.atomic`). So at any moment, an interrupt or a crash included,
 the folder holds every run finished so far and no half-written file. ``results.json`` is
 the record ``--resume`` reads back; ``results.csv`` holds the same rows for spreadsheets,
 with one column per sampler for calls (``calls.NAME``) and for successes
-(``successes.NAME``), the displaced objects separated by ``;``.
+(``successes.NAME``), the displaced objects separated by ``;``, and the time-limit overrun
+(``overrun_s``, derived from the planning time and the limit).
 """
 
 from __future__ import annotations
@@ -32,12 +33,15 @@ CSV_COLUMNS = (
     "scene_file",
     "movables",
     "strategy",
+    "walk_planner",
     "cost",
     "seed",
     "status",
     "reason",
     "planning_time_s",
     "run_time_s",
+    "wall_s",
+    "overrun_s",
     "cost_value",
     "walk_distance_m",
     "workload",
@@ -53,9 +57,10 @@ CSV_COLUMNS = (
 
 
 def plan_file_name(key: RunKey) -> str:
-    """The plan's path within the sweep's folder (scene, strategy and cost names are file-safe)."""
-    scene, strategy, cost, seed = key
-    return f"{PLANS}/{scene}.{strategy}.{cost}.seed{seed}.json"
+    """The plan's path within the sweep's folder (scene, strategy, walk planner and cost names
+    are file-safe)."""
+    scene, strategy, walk_planner, cost, seed = key
+    return f"{PLANS}/{scene}.{strategy}.{walk_planner}.{cost}.seed{seed}.json"
 
 
 class ResultStore:

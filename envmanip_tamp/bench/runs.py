@@ -1,6 +1,6 @@
 """The run matrix of a sweep, and what one run produces: a row.
 
-A sweep is every scene x strategy x cost x seed (contract section 6). Each run is a
+A sweep is every scene x strategy x walk planner x cost x seed (contract section 6). Each run is a
 `RunSpec`, a plain value that can cross process and machine boundaries; `execute_run`
 carries one out in the current process (load the inputs, solve, report), which
 `envmanip_tamp.bench.executors` does in a fresh process per run. Its result is a `RunRow`,
@@ -32,9 +32,21 @@ LEGACY_FIELDS = ("shortest_walk_m", "path_efficiency")
 """Fields of rows written by earlier versions, dropped when read back (``--resume``): the
 shortest walk with every movable removed and its ratio to the walk taken, replaced by the
 plan's walk efficiency."""
+DERIVED_FIELDS = ("overrun_s",)
+"""Fields `RunRow.to_dict` writes that are computed from the others (not read back)."""
 
-RunKey = tuple[str, str, str, int]
-"""``(scene, strategy, cost, seed)``: what identifies a run within a sweep."""
+DEFAULT_WALK_PLANNER = "lattice"
+"""The planner's default walking planner, `envmanip_tamp.samplers.walking_path.LATTICE`
+(spelled out here: importing the samplers takes over a second, too long for every run
+process and every row read); also the walk planner of rows from before the walk-planner axis."""
+
+TIME_LIMIT_SLACK = 0.05
+TIME_LIMIT_GRACE_S = 0.5
+"""A run is within its time limit S when it returns by S + `TIME_LIMIT_SLACK` x S +
+`TIME_LIMIT_GRACE_S` (contract section 1)."""
+
+RunKey = tuple[str, str, str, str, int]
+"""``(scene, strategy, walk planner, cost, seed)``: what identifies a run within a sweep."""
 
 Counts = tuple[tuple[str, int], ...]
 """Counts per sampler name, as sorted ``(name, count)`` pairs (picklable, hashable)."""
@@ -64,6 +76,7 @@ class RunSpec:
         scene: the scene's name.
         movables: how many movable objects the scene has.
         strategy: a registered strategy name.
+        walk_planner: a name of `envmanip_tamp.samplers.walking_path.walk_planners`.
         cost: a cost criterion name.
         seed: the run's random seed.
         time_limit_s: the planner's wall-clock limit (s).
@@ -74,18 +87,19 @@ class RunSpec:
     scene: str
     movables: int
     strategy: str
+    walk_planner: str
     cost: str
     seed: int
     time_limit_s: float
 
     @property
     def key(self) -> RunKey:
-        return (self.scene, self.strategy, self.cost, self.seed)
+        return (self.scene, self.strategy, self.walk_planner, self.cost, self.seed)
 
     @property
     def label(self) -> str:
-        """``scene strategy cost seed N``, for messages."""
-        return f"{self.scene} {self.strategy} {self.cost} seed {self.seed}"
+        """``scene strategy cost seed N``, for messages (see `run_label`)."""
+        return run_label(self.key)
 
     def to_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -93,6 +107,18 @@ class RunSpec:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
         return cls(**{f.name: data[f.name] for f in fields(cls)})
+
+
+def series_name(strategy: str, walk_planner: str) -> str:
+    """``strategy``, or ``strategy/walk planner`` when the walk planner is not the default."""
+    return strategy if walk_planner == DEFAULT_WALK_PLANNER else f"{strategy}/{walk_planner}"
+
+
+def run_label(key: RunKey) -> str:
+    """``scene strategy cost seed N`` (``strategy/walk planner`` for another walk planner
+    than the default), for messages."""
+    scene, strategy, walk_planner, cost, seed = key
+    return f"{scene} {series_name(strategy, walk_planner)} {cost} seed {seed}"
 
 
 def load_scenes(domain: Path | str, paths: Sequence[Path | str]) -> dict[SceneRef, Any]:
@@ -134,12 +160,17 @@ def run_matrix(
     costs: Sequence[str],
     seeds: Sequence[int],
     time_limit_s: float,
+    walk_planners: Sequence[str] = (DEFAULT_WALK_PLANNER,),
 ) -> tuple[RunSpec, ...]:
-    """Every scene x strategy x cost x seed, in that nesting order (scenes outermost)."""
+    """Every scene x strategy x walk planner x cost x seed, in that nesting order (scenes
+    outermost)."""
     return tuple(
-        RunSpec(str(domain), s.file, s.name, s.movables, strategy, cost, int(seed), float(time_limit_s))
+        RunSpec(
+            str(domain), s.file, s.name, s.movables, strategy, walk, cost, int(seed), float(time_limit_s)
+        )
         for s in scenes
         for strategy in strategies
+        for walk in walk_planners
         for cost in costs
         for seed in seeds
     )
@@ -173,12 +204,19 @@ class RunRow:
     """The result of one run: a row of ``results.csv`` and ``results.json``.
 
     Attributes:
-        scene, scene_file, movables, strategy, cost, seed, time_limit_s: as in `RunSpec`.
+        scene, scene_file, movables, strategy, walk_planner, cost, seed, time_limit_s: as
+            in `RunSpec` (rows from before the walk-planner axis read back as
+            `DEFAULT_WALK_PLANNER`).
         status: one of `RUN_STATUSES`.
         reason: why there is no plan (None when solved).
-        planning_time_s: the planner's wall-clock time (s); for a killed or crashed run,
-            the time until it was seen to end.
-        run_time_s: wall-clock time of the whole run (s), process start and loading included.
+        planning_time_s: the planner's wall-clock time (s), from when the run began reading
+            its inputs (as ``envmanip solve`` counts it); for a killed or crashed run, the
+            time until it was seen to end.
+        run_time_s: wall-clock time of the whole run (s) as the sweep saw it: from starting
+            the run's process to its end.
+        wall_s: wall-clock time of the run (s) as its process saw it: from the worker's
+            start (`envmanip_tamp.bench.worker`) to its result; None when no run process
+            reported (killed, died, or run in the sweep's own process).
         cost_value: the plan's cost under ``cost`` (None unless solved).
         walk_distance_m: total distance walked (m), approaches and carrying included.
         workload: sum of the displaced objects' workloads (kg).
@@ -198,6 +236,7 @@ class RunRow:
     scene_file: str
     movables: int
     strategy: str
+    walk_planner: str
     cost: str
     seed: int
     time_limit_s: float
@@ -205,6 +244,7 @@ class RunRow:
     reason: str | None = None
     planning_time_s: float | None = None
     run_time_s: float | None = None
+    wall_s: float | None = None
     cost_value: float | None = None
     walk_distance_m: float | None = None
     workload: float | None = None
@@ -225,29 +265,51 @@ class RunRow:
 
     @property
     def key(self) -> RunKey:
-        return (self.scene, self.strategy, self.cost, self.seed)
+        return (self.scene, self.strategy, self.walk_planner, self.cost, self.seed)
+
+    @property
+    def label(self) -> str:
+        return run_label(self.key)
 
     @property
     def solved(self) -> bool:
         return self.status == "solved"
 
+    @property
+    def overrun_s(self) -> float | None:
+        """How far the planner's clock went past the time limit: ``max(0, planning_time_s -
+        time_limit_s)`` (s); None when the planning time is unknown."""
+        if self.planning_time_s is None:
+            return None
+        return max(0.0, self.planning_time_s - self.time_limit_s)
+
+    @property
+    def over_time_limit(self) -> bool:
+        """Whether the planner's clock went past S + 5 % + 0.5 s, the contract's bound."""
+        tolerated = self.time_limit_s * (1.0 + TIME_LIMIT_SLACK) + TIME_LIMIT_GRACE_S
+        return self.planning_time_s is not None and self.planning_time_s > tolerated
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready values: lists for ``displaced``, objects for the sampler counts."""
+        """JSON-ready values: lists for ``displaced``, objects for the sampler counts, and
+        the derived ``overrun_s``."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["displaced"] = list(self.displaced)
         out["sampler_calls"] = dict(self.sampler_calls)
         out["sampler_successes"] = dict(self.sampler_successes)
+        out["overrun_s"] = self.overrun_s
         return out
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RunRow:
-        """The row of `to_dict` (`LEGACY_FIELDS` dropped); raises KeyError, TypeError or
+        """The row of `to_dict` (`LEGACY_FIELDS` and `DERIVED_FIELDS` dropped; a row without a
+        walk planner is one of `DEFAULT_WALK_PLANNER`); raises KeyError, TypeError or
         ValueError on a bad one."""
         names = {f.name for f in fields(cls)}
-        values = {k: v for k, v in data.items() if k not in LEGACY_FIELDS}
+        values = {k: v for k, v in data.items() if k not in LEGACY_FIELDS + DERIVED_FIELDS}
         unknown = set(values) - names
         if unknown:
             raise ValueError(f"unknown fields {sorted(unknown)}")
+        values.setdefault("walk_planner", DEFAULT_WALK_PLANNER)
         values["sampler_calls"] = _counts(values.get("sampler_calls") or {})
         values["sampler_successes"] = _counts(values.get("sampler_successes") or {})
         return cls(**values)
@@ -277,6 +339,7 @@ def spec_row(spec: RunSpec, status: str, reason: str | None, **values: Any) -> R
         scene_file=spec.scene_file,
         movables=spec.movables,
         strategy=spec.strategy,
+        walk_planner=spec.walk_planner,
         cost=spec.cost,
         seed=spec.seed,
         time_limit_s=spec.time_limit_s,
@@ -317,11 +380,17 @@ def execute_run(spec: RunSpec) -> RunOutcome:
     from envmanip_tamp.planner import solve
     from envmanip_tamp.world.inputs import load_inputs
 
-    started = time.perf_counter()
+    started = time.perf_counter()  # the planner's clock starts here, as for `envmanip solve`
     try:
         inputs = load_inputs(Path(spec.domain), Path(spec.scene_file))
         plan = solve(
-            inputs, strategy=spec.strategy, cost=spec.cost, seed=spec.seed, time_limit_s=spec.time_limit_s
+            inputs,
+            strategy=spec.strategy,
+            cost=spec.cost,
+            seed=spec.seed,
+            time_limit_s=spec.time_limit_s,
+            walk_planner=spec.walk_planner,
+            started=started,
         )
     except Exception as exc:  # a crash is a row, never the end of the sweep
         log.debug("run %s raised", spec.label, exc_info=True)

@@ -43,10 +43,6 @@ class SweepSummary:
         return f"{self.ran} run{'s' if self.ran != 1 else ''} ({parts})"
 
 
-def row_label(row: RunRow) -> str:
-    return f"{row.scene} {row.strategy} {row.cost} seed {row.seed}"
-
-
 def pending_runs(specs: Sequence[RunSpec], store: ResultStore) -> list[RunSpec]:
     """The runs of ``specs`` that ``store`` has no row for."""
     return [spec for spec in specs if spec.key not in store]
@@ -76,7 +72,7 @@ def run_sweep(
                 "%d/%d %s: %s",
                 done,
                 len(todo),
-                row_label(row),
+                row.label,
                 row.status if row.reason is None else f"{row.status} ({row.reason})",
             )
             if on_row is not None:

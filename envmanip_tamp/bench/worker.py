@@ -3,7 +3,8 @@
 ``REQUEST`` is a JSON file ``{"target": "module:function", "spec": {...}, "parent": PID}``;
 the worker calls ``function(RunSpec)``, which returns a `RunOutcome`, and writes it
 (`RunOutcome.to_json`) to ``RESULT``, atomically. Anything the target raises becomes an
-``error`` row. A run gets its own process so that it has its own world and OMPL seed
+``error`` row. The row gets ``wall_s``: the wall-clock time from the worker's start (before
+it imports the package's modules) to its result. A run gets its own process so that it has its own world and OMPL seed
 (`envmanip_tamp.backends.ompl_planning.seed_ompl` seeds once per process), and so that a
 run that hangs or crashes can be killed without touching the others.
 
@@ -22,10 +23,16 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from envmanip_tamp.atomic import write_atomic
-from envmanip_tamp.bench.runs import RunOutcome, RunSpec, error_message, spec_row
+STARTED = time.perf_counter()
+"""When this process began running the worker, before importing the package's modules (which
+`main` does): the start of the row's ``wall_s``."""
+
+if TYPE_CHECKING:
+    from envmanip_tamp.bench.runs import RunOutcome, RunSpec
 
 ORPHAN_CHECK_S = 0.5
 """How often (s) the worker checks that its parent is still there."""
@@ -48,6 +55,9 @@ def _exit_when_orphaned(parent: int) -> None:
 
 
 def main(argv: list[str]) -> int:
+    from envmanip_tamp.atomic import write_atomic
+    from envmanip_tamp.bench.runs import RunOutcome, RunSpec, error_message, spec_row
+
     request_path, result_path = Path(argv[0]), Path(argv[1])
     request = json.loads(request_path.read_text(encoding="utf-8"))
     parent = int(request.get("parent", os.getppid()))
@@ -65,6 +75,7 @@ def main(argv: list[str]) -> int:
         outcome = RunOutcome(
             spec_row(spec, "error", error_message(exc), planning_time_s=elapsed, run_time_s=elapsed)
         )
+    outcome = RunOutcome(replace(outcome.row, wall_s=time.perf_counter() - STARTED), outcome.plan_json)
     write_atomic(result_path, outcome.to_json())
     return 0
 

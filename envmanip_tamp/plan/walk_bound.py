@@ -34,8 +34,8 @@ so it is never longer than the shortest path in F:
   for a valid plan, bar rounding; leaving it out only lowers the bound).
 
 The bound is tight: it differs from the disc's true shortest path only by the inscribed
-polygons' chords (up to about 2 mm per right angle turned round an obstacle) and the
-radius slack (a few millimetres per turn).
+polygons' chords and the radius slack (together up to about 5 mm per right angle turned
+round an obstacle; a straight free walk's bound is its length).
 
 **How.** The obstacles of S are convex polygons (possibly overlapping) inside a rectangle
 (the bounds shrunk by the radius), so a shortest path in S is a taut string: a polyline
@@ -43,13 +43,18 @@ that bends only at polygon vertices, round the polygon, tangent to it there. A* 
 straight-line distance to the end as heuristic searches the visibility graph whose nodes
 are the two end positions and the polygon vertices inside the rectangle and inside no other
 polygon, an edge joining two nodes whose segment crosses no polygon's interior and is
-tangent to the polygon of each vertex it ends at. Edges are generated lazily, from each
-expanded node towards the nodes it would improve, and tested against the polygons whose
-bounding box the segment's meets (Cyrus-Beck clipping, vectorised with numpy). The walk
+tangent to the polygon of each vertex it ends at, and leaving a vertex only on the side it
+arrived with, turning round its polygon (a shortest path is taut at every bend). Edges are
+generated lazily, from each expanded node towards the nodes it would improve, and tested
+against the polygons whose bounding box and circle the segment meets (Cyrus-Beck clipping,
+vectorised with numpy). The walk
 itself is a path in S, so no point of the shortest path lies outside the ellipse
 ``|p - a| + |p - b| <= walked``: the search keeps only the polygons and vertices within it
-(if that finds nothing, it searches everything again). Cost: about 10 ms a walk on the
-paper's laboratory, tens of milliseconds among 300 objects.
+(if that finds nothing, it searches everything again; if even that finds nothing, which a
+valid plan cannot cause, the straight line is the bound and a warning is logged). Cost, on
+two cores: 0.03-0.05 s for a whole plan of ``paper_lab`` (5-7 walks); 0.5 s for a plan of 7
+walks, 55 m, in ``scaling/clutter_300.yaml``; about 1 s for a single 40-60 m walk across that
+building.
 """
 
 from __future__ import annotations

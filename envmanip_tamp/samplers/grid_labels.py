@@ -86,11 +86,17 @@ def _label_symmetric(free: np.ndarray, deadline: float | None = None) -> tuple[n
     headings = free.shape[0]
     half = headings // 2
     slab, n, inner = _label_slab(free[:half + 1], deadline)
+    stop_if_past(deadline, "labelling a configuration grid's components")
     labels = np.empty(free.shape, dtype=slab.dtype)
     labels[:half + 1] = slab
+    del slab
     second = labels[half + 1:]
-    second[...] = slab[1:half]
-    np.add(second, n, out=second, where=second > 0)
+    for start in range(0, half - 1, LABEL_CHUNK):  # the second half, the deadline checked between chunks
+        stop_if_past(deadline, "labelling a configuration grid's components")
+        part = second[start:start + LABEL_CHUNK]
+        part[...] = labels[1 + start:1 + start + part.shape[0]]
+        np.add(part, n, out=part, where=part > 0)
+    slab = labels[:half + 1]
     if n == 0:
         return labels, np.arange(1)
     first, middle = slab[0], slab[half]          # the same free cells (bins 0 and H/2)

@@ -66,6 +66,13 @@ the lattice's shortest (in practice within a few per cent: smoothing takes the r
 order of magnitude fewer expansions than plain A* (which is ``epsilon=1``)."""
 DEADLINE_EVERY = 2048
 """Expansions between two looks at the clock (and at the expansion budget)."""
+DEADLINE_EVERY_EXACT = 64
+"""The same in an exact search (each expansion may check ten moves exactly)."""
+CONNECTIVITY_AFTER = 8 * DEADLINE_EVERY
+"""Expansions after which a search of the conservative grid asks whether the start's and the
+goal's cells are connected at all (labelling the window's grid, a fraction of a second): where
+the cells free at some heading join them but the grid does not, A* would otherwise look at
+every state of the start's component before it gives up."""
 EXACT_EXPANSIONS = 20_000
 """Expansions of a search whose narrow passages are checked exactly (each check costs)."""
 
@@ -207,13 +214,16 @@ def _coarse_geodesic(free2d: np.ndarray, sources: dict[tuple[int, int], float], 
 
 def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]], heuristic: np.ndarray,
            heading_weight: float, deadline: float | None, epsilon: float = EPSILON, *,
-           motion=None, open_cells: np.ndarray | None = None,
-           max_expansions: int | None = None) -> tuple[list[int] | None, float, int, bool, int]:
+           motion=None, open_cells: np.ndarray | None = None, max_expansions: int | None = None,
+           disconnected=None) -> tuple[list[int] | None, float, int, bool, int]:
     """A* over the lattice of the window ``grid``. States are flat indices
     ``(h * wx + ix) * wy + iy``; a move between two cells the conservative grid frees needs no
     check. With ``motion`` (``motion(a, b)``: the straight move between the poses ``(x, y, yaw)``
     is collision-free), a move into or out of a cell the conservative grid blocks is checked
     exactly, if the cell is in ``open_cells`` ((wx, wy) bool: where a walk may pass at all).
+
+    ``disconnected()``, asked once after `CONNECTIVITY_AFTER` expansions, ends a search that no
+    path can end (True: the start and the goal lie in different components).
 
     Returns the path's states, its cost, the expansions, whether the deadline stopped it, and
     the index of the goal it reached (into the caller's goal list)."""
@@ -265,6 +275,8 @@ def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]
             parent[s] = -1
             heapq.heappush(heap, (cost + hv, hv, s))
     expansions = 0
+    # an exact search checks moves as it expands: it looks at the clock more often
+    every = DEADLINE_EVERY_EXACT if lazy else DEADLINE_EVERY
     pop, push = heapq.heappop, heapq.heappush
     while heap:
         f, hv, s = pop(heap)
@@ -280,10 +292,12 @@ def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]
             path.reverse()
             return path, gs + target[1], expansions, False, target[0]
         expansions += 1
-        if expansions % DEADLINE_EVERY == 0 and (
-                (deadline is not None and time.perf_counter() >= deadline)
-                or (max_expansions is not None and expansions >= max_expansions)):
-            return None, inf, expansions, True, -1
+        if expansions % every == 0:
+            if ((deadline is not None and time.perf_counter() >= deadline)
+                    or (max_expansions is not None and expansions >= max_expansions)):
+                return None, inf, expansions, True, -1
+            if expansions == CONNECTIVITY_AFTER and disconnected is not None and disconnected():
+                return None, inf, expansions, False, -1
         h = s // plane
         rest = s - h * plane
         shift = fold if h >= bins else 0
@@ -411,9 +425,22 @@ def lattice_walk(lattice: IncrementalGrid, present, start: Pose2D, goals: Sequen
             cells, motion = grid.free.any(axis=0), None
         heuristic = _coarse_geodesic(cells, sources, spec.resolution)
         left = None if max_expansions is None else max(max_expansions - expansions, 0)
+
+        def disconnected(grid=grid, starts=starts, targets=targets, wx=wx, wy=wy) -> bool:
+            grid.label(deadline)
+            ends = {int(grid.labels_at(np.array([h]), np.array([ix]), np.array([iy]))[0])
+                    for h, ix, iy, _ in starts}
+            plane = wx * wy
+            goal_labels = set()
+            for t in targets:
+                h, rest = divmod(t, plane)
+                ix, iy = divmod(rest, wy)
+                goal_labels.add(int(grid.labels_at(np.array([h]), np.array([ix]), np.array([iy]))[0]))
+            return not ((ends - {0}) & (goal_labels - {0}))
+
         states, cost, n, stopped, reached = _astar(grid, starts, targets, heuristic, heading_weight, deadline,
                                                    epsilon, motion=motion, open_cells=cells if lazy else None,
-                                                   max_expansions=left)
+                                                   max_expansions=left, disconnected=None if lazy else disconnected)
         expansions += n
         if stopped:
             return LatticeResult(None, math.inf, expansions, scope, stopped=True)

@@ -32,7 +32,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from scipy import fft as sp_fft
 
 from envmanip_tamp.samplers.base import stop_if_past
 from envmanip_tamp.samplers.cspace_grid import (
@@ -144,9 +144,13 @@ class IncrementalGrid:
         image = r.astype(np.float32)
         n = self._reach
         counts = np.empty((self.bins, r.shape[0] + 2 * n, r.shape[1] + 2 * n), dtype=np.int16)
+        shape = (image.shape[0] + 2 * n, image.shape[1] + 2 * n)
+        fft_shape = tuple(sp_fft.next_fast_len(k, True) for k in shape)
+        transform = sp_fft.rfft2(image, fft_shape)
         for h, kernel in enumerate(self._kernels):
             # full convolution with the flipped kernel: entry k is cell i0 - n + k
-            counts[h] = np.rint(signal.fftconvolve(image, kernel[::-1, ::-1], mode="full")).astype(np.int16)
+            full = sp_fft.irfft2(transform * sp_fft.rfft2(kernel[::-1, ::-1], fft_shape), fft_shape)
+            counts[h] = np.rint(full[:shape[0], :shape[1]]).astype(np.int16)
         patch = _Patch(i0 - n, j0 - n, counts)
         self._patches[key] = patch
         while len(self._patches) > MAX_PATCHES:

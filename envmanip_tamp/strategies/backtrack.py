@@ -69,10 +69,10 @@ from envmanip_tamp.strategies.streams import (
     PoseValue,
     StreamWorld,
 )
-from envmanip_tamp.strategies.task_graph import StrategyResult
+from envmanip_tamp.strategies.task_graph import StrategyResult, context_task_graph
 from envmanip_tamp.strategies.task_graph_model import GOAL as GOAL_NODE
 from envmanip_tamp.strategies.task_graph_model import START as START_NODE
-from envmanip_tamp.strategies.task_graph_model import TaskGraph, build_task_graph
+from envmanip_tamp.strategies.task_graph_model import TaskGraph
 from envmanip_tamp.symbolic import model as m
 from envmanip_tamp.symbolic.costs import cost_criterion
 from envmanip_tamp.symbolic.problem import Problem
@@ -139,7 +139,7 @@ def solve_backtrack(ctx: PlanningContext, cost: str, *, deadline: float) -> Stra
         if proof.no_path:
             return StrategyResult("unsolvable", "disconnected: even with every movable object removed, "
                                                 f"{proof.detail}", None)
-        graph = build_task_graph(scene, deadline=deadline)
+        graph = context_task_graph(ctx, deadline)
         with ctx.collision.saved():
             return _search(ctx, ctx.domain, _SearchCost(cost_criterion(cost)), deadline, graph)
     except TimeLimitReached as stop:
@@ -170,6 +170,12 @@ def _initial_knowledge(ctx: PlanningContext, domain: m.Domain, deadline: float |
     return k
 
 
+def _fingerprint(k: Knowledge) -> tuple[int, ...]:
+    """What the knowledge holds, in counts: it changes whenever a binding learns anything
+    (new values or facts, sampler calls made or failed, facts forgotten)."""
+    return (len(k.values), len(k.facts), len(k.init), sum(k.calls.values()), len(k.failed))
+
+
 def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
             graph: TaskGraph | None = None) -> StrategyResult:
     k = _initial_knowledge(ctx, domain, deadline)
@@ -178,6 +184,7 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
         k.world.regions = graph.grid
         k.world.initial = {obj.name: obj.pose for obj in ctx.scene.movable}
     level = 1
+    tried: set[tuple] = set()
     for round_ in range(MAX_ROUNDS):
         if past(deadline):
             return StrategyResult("timeout", f"{TIME_LIMIT} after {round_} skeleton(s), level {level}", None)
@@ -193,6 +200,17 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
             level += 1
             log.info("no skeleton at level %d: level %d", level - 1, level)
             continue
+        signature = (tuple(map(str, result.plan)), _fingerprint(k))
+        if signature in tried:
+            # the same skeleton again and nothing learnt since it failed: binding it again would
+            # fail alike; the samplers get one more call per instance instead
+            if level >= MAX_LEVEL:
+                return StrategyResult(FAILED, f"gave up: the skeleton {' '.join(map(str, result.plan))} came "
+                                              f"back with nothing learnt at level {level}", None)
+            level += 1
+            log.info("skeleton repeats with nothing learnt: level %d", level)
+            continue
+        tried.add(signature)
         log.info("round %d, level %d: skeleton %s", round_, level, " ".join(map(str, result.plan)))
         optimistic = any(a.startswith("#") for action in result.plan for a in action.args)
         try:

@@ -29,11 +29,14 @@ class PlanningContext:
         scene: the validated scene.
         robot: the pinocchio model of the scene's robot.
         collision: the FCL world (footprints on the floor and 3-D robot queries).
-        bullet: the PyBullet world (self-collision of whole-body postures).
+        bullet_world: the PyBullet world (self-collision of whole-body postures), made on
+            first use (`bullet`): a run that never checks a posture never builds it.
         walking: the walking-path view of ``collision`` and its cache.
         area: the robot's reachable area.
         rng: the run's random generator; stats: the run's sampler statistics.
         domain: the symbolic domain the run plans with (the generic strategy's actions).
+        walk_planner: the walking-path sampler's planner (`envmanip_tamp.samplers.walking_path.
+            walk_planners`; default the configuration lattice).
         check_plan: validates a refinement as `envmanip validate` would (the first
             violation, or None); a strategy that gets a violation tries something else
             rather than report a plan the planner would reject.
@@ -42,7 +45,7 @@ class PlanningContext:
     scene: Scene
     robot: PinocchioRobot
     collision: FclCollisionWorld
-    bullet: PyBulletWorld
+    bullet_world: PyBulletWorld | None
     walking: FclWalkingWorld
     cache: WalkingCache
     area: ReachableArea
@@ -50,18 +53,27 @@ class PlanningContext:
     stats: SamplerStats = field(default_factory=SamplerStats)
     domain: Domain | None = None
     check_plan: Callable[[object], object | None] | None = None
+    walk_planner: str = "lattice"
 
     @classmethod
     def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None, domain: Domain | None = None,
-              progress=None) -> "PlanningContext":
+              progress=None, walk_planner: str = "lattice") -> "PlanningContext":
         robot = PinocchioRobot(scene.robot)
         collision = FclCollisionWorld(scene, robot)
-        return cls(scene, robot, collision, PyBulletWorld(scene), FclWalkingWorld(collision),
+        return cls(scene, robot, collision, None, FclWalkingWorld(collision),
                    WalkingCache(), area or load_or_build(robot, progress=progress),
-                   np.random.default_rng(seed), domain=domain)
+                   np.random.default_rng(seed), domain=domain, walk_planner=walk_planner)
+
+    @property
+    def bullet(self) -> PyBulletWorld:
+        """The PyBullet world, made on first use."""
+        if self.bullet_world is None:
+            self.bullet_world = PyBulletWorld(self.scene)
+        return self.bullet_world
 
     def close(self) -> None:
-        self.bullet.close()
+        if self.bullet_world is not None:
+            self.bullet_world.close()
 
     def self_collisions(self, q: np.ndarray) -> list[str]:
         """Pairs of robot links in collision with each other at configuration ``q``."""

@@ -117,7 +117,8 @@ def _walk(ctx: PlanningContext, start: Pose2D, goal: Pose2D | GoalRegion, *, exa
         return _out_of_time("before a walk")
     region = goal if isinstance(goal, GoalRegion) else GoalRegion.around(goal, ARRIVAL, 0.05)
     out = ctx.stats.call("walking-path", sample_walking_path, ctx.walking, start, region, rng=ctx.rng,
-                         ignore=tuple(ignore), cache=ctx.cache, budget=WALK_BUDGET.until(deadline))
+                         ignore=tuple(ignore), cache=ctx.cache, budget=WALK_BUDGET.until(deadline),
+                         planner=ctx.walk_planner)
     if not out.ok or exact is None:
         return out
     waypoints = np.vstack([out.value.as_array(), [exact.as_tuple()]])

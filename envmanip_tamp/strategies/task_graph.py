@@ -31,7 +31,7 @@ from envmanip_tamp.samplers.walking_lattice import LATTICE_HEADINGS, LATTICE_RES
 from envmanip_tamp.samplers.walking_path import GoalRegion, path_exists_proof
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.refine import TIME_LIMIT, Refinement, past, refine_route
-from envmanip_tamp.strategies.task_graph_model import Route, build_task_graph, route_search
+from envmanip_tamp.strategies.task_graph_model import Route, TaskGraph, build_task_graph, route_search
 
 log = logging.getLogger(__name__)
 
@@ -59,11 +59,7 @@ def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> Str
     scene = ctx.scene
     attempts: list[tuple[tuple[str, ...], str]] = []
     try:
-        # the task graph's regions label the walking lattice's grid with every movable in place
-        lattice = ctx.cache.lattice(ctx.walking, GridSpec(LATTICE_RESOLUTION, LATTICE_HEADINGS, *scene.bounds),
-                                    deadline=deadline)
-        graph = build_task_graph(scene, deadline=deadline, grid=lattice.grid(ctx.walking.movable_footprints()),
-                                 resolution=LATTICE_RESOLUTION, headings=LATTICE_HEADINGS)
+        graph = context_task_graph(ctx, deadline)
         search = route_search(graph, cost, deadline=deadline)
         found = iter(search)
         first = next(found, None)
@@ -109,6 +105,16 @@ def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> Str
     more = f"; and {len(attempts) - 5} more" if len(attempts) > 5 else ""
     return StrategyResult("failed", f"every task-graph route failed to refine ({len(attempts)} tried: {tried}{more})",
                           None, tuple(attempts))
+
+
+def context_task_graph(ctx: PlanningContext, deadline: float | None) -> TaskGraph:
+    """The task graph of the context's scene, its regions labelled on the walking lattice's
+    grid with every movable in place (one grid for both; `WalkingCache.lattice`)."""
+    scene = ctx.scene
+    lattice = ctx.cache.lattice(ctx.walking, GridSpec(LATTICE_RESOLUTION, LATTICE_HEADINGS, *scene.bounds),
+                                deadline=deadline)
+    return build_task_graph(scene, deadline=deadline, grid=lattice.grid(ctx.walking.movable_footprints()),
+                            resolution=LATTICE_RESOLUTION, headings=LATTICE_HEADINGS)
 
 
 def _disconnected(ctx: PlanningContext, deadline: float) -> StrategyResult | None:

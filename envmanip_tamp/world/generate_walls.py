@@ -148,7 +148,7 @@ class WallsParams:
     placement_tries: int = 400
 
     def __post_init__(self) -> None:
-        doors = 2 * self.doors_per_wall if isinstance(self.doors_per_wall, int) else 0
+        doors = (ROOMS - 1) * self.doors_per_wall if isinstance(self.doors_per_wall, int) else 0
         problems = [f"{n} must be a whole number >= {least}, not {getattr(self, n)!r}"
                     for n, least in (("doors_per_wall", 1), ("objects", max(1, doors)), ("attempts", 1),
                                      ("placement_tries", 1))
@@ -177,7 +177,8 @@ class WallsParams:
 
 def _floor_problems(params: WallsParams) -> list[str]:
     floor = params.floor
-    if (len(floor) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in floor)):
+    if (not isinstance(floor, (tuple, list)) or len(floor) != 2
+            or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in floor)):
         return [f"floor must be two lengths W H > 0, not {floor!r}"]
     width, height = floor
     out = []

@@ -340,7 +340,8 @@ def test_a_gap_too_narrow_is_proven_impossible():
     world = gap_world(0.30)
     out = sample(world, Pose2D(1.0, 1.5, 0.0), Pose2D(3.0, 1.5, 0.0))
     assert out.failure is Failure.PROVEN_NO_PATH, out.detail
-    assert "clearance >= 0.032 m" in out.detail
+    # the proof says which: the inscribed disc cannot pass, or the optimistic grid is disconnected
+    assert "disc inscribed in the robot's footprint" in out.detail or "clearance >= 0.032 m" in out.detail
 
 
 def test_a_walled_off_goal_is_proven_impossible_and_the_proof_is_reused():

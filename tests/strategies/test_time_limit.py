@@ -61,7 +61,8 @@ def test_a_deadline_already_past_times_out_at_once_with_no_sampler_work(lab_cont
 
 
 def test_a_deadline_passing_mid_refinement_stops_it_before_the_next_sampler_call(lab_context, monkeypatch):
-    deadline = time.perf_counter() + 1.0
+    task_graph.context_task_graph(lab_context, None)  # the walking lattice, built before routes are refined
+    deadline = time.perf_counter() + 2.0
     original = refine.search_standing_location
 
     def overrunning_stance_search(*args, **kwargs):
@@ -83,7 +84,7 @@ def test_a_route_cut_short_by_the_deadline_is_a_timeout_not_a_failed_route(lab_c
     deadline = time.perf_counter() + 2.0
     routes_tried = []
 
-    def overrunning_refinement(ctx, route, *, deadline):
+    def overrunning_refinement(ctx, route, *, deadline, ruled_out=None):
         routes_tried.append(route)
         while time.perf_counter() <= deadline:
             time.sleep(0.005)
@@ -119,5 +120,26 @@ def test_cli_time_limit_half_a_second_on_paper_lab_times_out_near_the_limit(tmp_
     assert result.returncode == 1, result.stderr
     plan = json.loads(out.read_text())
     assert plan["status"] == "timeout" and plan["reason"].startswith(refine.TIME_LIMIT)
-    # the limit is 0.5 s; the generous slack absorbs a loaded machine (typical overrun: a few ms)
-    assert plan["metrics"]["planning_time_s"] < 0.5 + 0.5
+    # the contract's rule: the run (reading the inputs and building the world included) returns
+    # within the limit + 5 % + 0.5 s
+    assert plan["metrics"]["planning_time_s"] <= 0.5 * 1.05 + 0.5
+
+
+def test_the_time_limit_counts_from_when_the_run_started_not_from_planning(lab):
+    # the command line passes its own start: reading the inputs counts against the limit
+    started = time.perf_counter() - 10.0
+    plan = solve(lab, strategy="task-graph", cost="distance", seed=0, time_limit_s=5.0, started=started)
+    assert plan.status == "timeout"
+    assert plan.metrics.sampler_calls == {}
+    assert plan.metrics.planning_time_s >= 10.0
+
+
+def test_an_ompl_walking_planner_can_be_chosen_and_an_unknown_one_is_refused(lab):
+    from envmanip_tamp.errors import EnvmanipError
+
+    inputs = load_inputs(DOMAIN, SCENES / "doorway_chair.yaml")
+    plan = solve(inputs, strategy="task-graph", cost="distance", seed=0, time_limit_s=60.0,
+                 walk_planner="rrtconnect")
+    assert plan.status == "solved" and plan.displaced == ("red_chair_1",)
+    with pytest.raises(EnvmanipError, match="unknown walking planner 'teleport'; known: lattice"):
+        solve(inputs, strategy="task-graph", cost="distance", seed=0, time_limit_s=60.0, walk_planner="teleport")

@@ -18,7 +18,6 @@ import yaml
 
 from envmanip_tamp.cli import main as envmanip
 from envmanip_tamp.samplers.cspace_grid import GridSpec, build_grid
-from envmanip_tamp.world.generate import FAMILIES, generate, scene_text
 from envmanip_tamp.world.generate_checks import (
     check_scene,
     door_check,
@@ -28,7 +27,7 @@ from envmanip_tamp.world.generate_checks import (
 )
 from envmanip_tamp.world.generate_parts import load_models, scene_yaml
 from envmanip_tamp.world.generate_rooms import RoomsParams, draw_rooms
-from envmanip_tamp.world.generate_walls import WallsParams, draw_walls
+from envmanip_tamp.world.generate_walls import WallsParams, describe_walls, draw_walls
 from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Pose2D
 from tests.conftest import BUILTIN_TYPES, DOMAIN, REPO
@@ -259,20 +258,22 @@ def test_a_door_table_that_leaves_its_doorway_open_fails_the_door_check(walls, m
     assert not check.passed and "without" in check.detail
 
 
-def test_walls_same_arguments_write_the_same_bytes_every_door_shut_and_envmanip_check_loads_it(tool, capsys,
-                                                                                               tmp_path, models):
+def test_walls_the_file_is_the_scene_its_arguments_draw_every_door_shut_and_envmanip_check_loads_it(tool, capsys,
+                                                                                                   tmp_path, models):
+    """(The file written twice, byte for byte, with the grasp checks: the slow reproduction
+    of ``walls_100`` and ``walls_300`` from their headers.)"""
     out = tmp_path / "walls.yaml"
     status, printed, _ = run(tool, capsys, "--family", "walls", "--objects", "7", "--seed", "5", "--no-grasp-check",
                              "-o", str(out))
     assert status == 0 and printed.startswith(f"wrote {out}: 14 x 10 m floor, 3 rooms, 7 movable objects")
-    command = f"python tools/generate_scene.py --family walls --objects 7 --seed 5 --no-grasp-check -o {out}"
-    again = generate(FAMILIES["walls"], WallsParams(objects=7, name="walls"), models, np.random.default_rng(5),
-                     grasps=False)
-    assert out.read_bytes() == scene_text(again, command).encode()  # a second generation: the same bytes
-    lines = out.read_text().splitlines()
-    assert lines[1] == f"#   {command}"
+    text = out.read_text()
+    lines = text.splitlines()
+    assert lines[1] == f"#   python tools/generate_scene.py --family walls --objects 7 --seed 5 --no-grasp-check -o {out}"
+    drawn = draw_walls(WallsParams(objects=7, name="walls"), models, np.random.default_rng(5))
+    assert text.endswith(scene_yaml(drawn.document)) and yaml.safe_load(text) == drawn.document
+    assert lines[3:3 + len(describe_walls(drawn))] == [f"# {line}".rstrip() for line in describe_walls(drawn)]
     checks = [line[4:] for line in lines if line.startswith(("#   ok: ", "#   FAILED: "))]
-    assert all(c.startswith("ok: ") for c in checks)
+    assert all(c.startswith("ok: ") for c in checks) and len(checks) == 10
     assert sum(" shuts door_" in c for c in checks) == 6
     for kind in ("loads as a scene", "every movable object removed", "blocked as it stands",
                  "solvable by displacing the 6 door blockers"):

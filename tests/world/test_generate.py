@@ -1,7 +1,8 @@
 """The ``rooms`` family's drawing (`envmanip_tamp.world.generate_rooms`): reproducible from its seed,
 exactly the objects asked for, of the built-in types with masses in range, clear of the walls
 and of each other, door blockers standing in doorways they shut, every route from the first
-room to the last cut by them, and a document the scene loader accepts."""
+room to the last cut by them, and a document the scene loader accepts; and the registry of the
+families (`envmanip_tamp.world.generate`) with the command line that names a scene."""
 
 from __future__ import annotations
 
