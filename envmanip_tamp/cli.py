@@ -170,11 +170,12 @@ def _bench_folder(path: str) -> Path:
     return out
 
 
-def _bench_command(args: argparse.Namespace, strategies: Sequence[str], costs: Sequence[str]) -> str:
+def _bench_command(args: argparse.Namespace, strategies: Sequence[str], walk_planners: Sequence[str],
+                   costs: Sequence[str]) -> str:
     """The sweep's command line, options spelled out, as the report quotes it."""
     words = ["envmanip", "bench", args.domain, *args.scenes, "--strategies", ",".join(strategies),
-             "--costs", ",".join(costs), "--seeds", str(args.seeds), "--time-limit", f"{args.time_limit:g}",
-             "--jobs", str(args.jobs)]
+             "--walk-planners", ",".join(walk_planners), "--costs", ",".join(costs),
+             "--seeds", str(args.seeds), "--time-limit", f"{args.time_limit:g}", "--jobs", str(args.jobs)]
     if args.executor != "local":
         words += ["--executor", args.executor] + (["--scheduler", args.scheduler] if args.scheduler else [])
     return " ".join([*words, "-o", args.output])
@@ -185,13 +186,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from envmanip_tamp.bench.report import write_report
     from envmanip_tamp.bench.results import ResultStore
     from envmanip_tamp.bench.runs import load_scenes, names_from_option, prepare_reachable_areas, run_matrix
-    from envmanip_tamp.bench.summary import Ordering
+    from envmanip_tamp.bench.summary import Ordering, TimeLimitSummary
     from envmanip_tamp.bench.sweep import pending_runs, run_sweep
     from envmanip_tamp.planner import COST_VALUES
+    from envmanip_tamp.samplers.walking_path import walk_planners
     from envmanip_tamp.strategies.registry import STRATEGIES
 
     strategies = names_from_option(args.strategies or ",".join(STRATEGIES), STRATEGIES, "--strategies",
                                    "strategy")
+    walks = names_from_option(args.walk_planners, walk_planners(), "--walk-planners", "walk planner")
     costs = names_from_option(args.costs, COST_VALUES, "--costs", "cost")
     if args.seeds < 1:
         raise InputError.at("--seeds", f"not a number of seeds: {args.seeds}", expected="at least 1")
@@ -209,7 +212,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     domain = Path(args.domain)
     scenes = load_scenes(domain, args.scenes)
     store = ResultStore.open(out, resume=args.resume)
-    specs = run_matrix(domain, list(scenes), strategies, costs, range(args.seeds), args.time_limit)
+    specs = run_matrix(domain, list(scenes), strategies, costs, range(args.seeds), args.time_limit, walks)
 
     out.mkdir(exist_ok=True)
     loaded = {ref.name: scene for ref, scene in scenes.items()}
@@ -228,8 +231,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                         on_row=None if bar is None else lambda done, total, row: bar(done, total))
     skipped = f", {summary.skipped} already in {out / 'results.json'}" if summary.skipped else ""
     print(f"bench: {summary.describe()}{skipped}, wall time {summary.wall_time_s:.1f} s")
-    ordering = Ordering.of(store.rows, loaded, strategies, costs)
-    files = write_report(out, store.rows, loaded, ordering, command=_bench_command(args, strategies, costs))
+    print(TimeLimitSummary.of(store.rows).describe())
+    ordering = Ordering.of(store.rows, loaded, strategies, costs, walks)
+    files = write_report(out, store.rows, loaded, ordering,
+                         command=_bench_command(args, strategies, walks, costs))
     print(f"wrote {out / 'results.csv'}, {out / 'results.json'}, {files[0]}, {files[1]} "
           f"and {len(files) - 2} plots")
     return EXIT_OK
@@ -297,11 +302,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     from envmanip_tamp.bench.executors import EXECUTORS
 
-    bench = sub.add_parser("bench", help="sweep scenes x strategies x costs x seeds: results and a report")
+    bench = sub.add_parser("bench", help="sweep scenes x strategies x walk planners x costs x seeds: "
+                                         "results and a report")
     bench.add_argument("domain", metavar="DOMAIN", help="PDDL domain file (domains/envmanip.pddl)")
     bench.add_argument("scenes", metavar="SCENE", nargs="+", help="scene YAML files")
     bench.add_argument("--strategies", metavar="LIST", default=None,
                        help=f"comma-separated strategies (default: all, {','.join(STRATEGIES)})")
+    bench.add_argument("--walk-planners", metavar="LIST", default=LATTICE,
+                       help=f"comma-separated walking planners of {','.join(walk_planners())} "
+                            f"(default: {LATTICE})")
     bench.add_argument("--costs", metavar="LIST", default="distance,workload",
                        help=f"comma-separated cost criteria of {','.join(COST_VALUES)} "
                             "(default: distance,workload)")

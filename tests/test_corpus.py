@@ -4,8 +4,8 @@
 
 - every ``solved`` run's plan, kept in ``plans/``, passes validation again here (the planner
   validates before it reports ``solved``; this checks the file it wrote);
-- no run took longer than its time limit + 5 % + 0.5 s (contract section 1; the run's whole
-  time in its process, loading and validation included);
+- no run took longer than its time limit + 5 % + 0.5 s (contract section 1), on the planner's
+  clock, which starts when the run begins reading its inputs;
 - the success rate of each strategy meets `TARGETS` (the issue's: the scenes are solvable by
   construction, so a run without a plan is the planner's failure).
 
@@ -65,8 +65,10 @@ def run_bench(scenes: Sequence[Path], out: Path, *, time_limit_s: float, jobs: i
 
 
 def run_time(row: dict) -> float:
-    """A run's whole time (s) in its process, or the planner's where that is missing."""
-    return row["run_time_s"] if row.get("run_time_s") is not None else row["planning_time_s"]
+    """A run's time (s) as the time limit counts it: the planner's clock, which starts when the
+    run begins reading its inputs (as ``envmanip solve`` counts it; for a run killed or dead,
+    until it was seen to end)."""
+    return row["planning_time_s"]
 
 
 def overrun(row: dict) -> float:
@@ -99,8 +101,9 @@ def summary(rows: Sequence[dict], index: dict) -> str:
     lines += [f"  {f}: {', '.join(f'{s} {v:.0%}' for s, v in rates.items())}"
               for f, rates in by_family(rows, index).items()]
     worst = max(rows, key=overrun)
-    lines.append(f"worst overrun {overrun(worst):+.2f} s ({worst['scene']} {worst['strategy']} {worst['status']}, "
-                 f"run {run_time(worst):.2f} s, planning {worst['planning_time_s']:.2f} s)")
+    process = f", {worst['wall_s']:.2f} s in its process" if worst.get("wall_s") is not None else ""
+    lines.append(f"worst overrun {overrun(worst):+.2f} s ({worst['scene']} {worst['strategy']} {worst['status']}: "
+                 f"{run_time(worst):.2f} s for a {worst['time_limit_s']:g} s limit{process})")
     lines += [f"  {r['scene']} {r['strategy']}: {r['status']} after {run_time(r):.1f} s: {r['reason']}"
               for r in rows if r["status"] != "solved"]
     return "\n".join(lines)

@@ -1,5 +1,6 @@
-"""Benchmark sweeps (``envmanip bench``, contract section 6): scenes x strategies x costs x
-seeds, each run in a fresh process, the rows recorded as the runs end, and a report.
+"""Benchmark sweeps (``envmanip bench``, contract section 6): scenes x strategies x walk
+planners x costs x seeds, each run in a fresh process, the rows recorded as the runs end, and
+a report (with how the runs kept their time limits).
 
 - `runs`: the run matrix (`RunSpec`), a run's row (`RunRow`), solving one run in-process.
 - `worker`: the process of one run.

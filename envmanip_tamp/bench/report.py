@@ -2,9 +2,12 @@
 
 The markdown links the PNG files next to it; the HTML file is self-contained (the PNGs
 embedded as base64, no script, no external style), so it can be mailed or archived alone.
-Tables: per scene x strategy x cost (success rate, outcomes, median and min-max of the
-planning time, cost, walking distance, walk efficiency and worst walk, objects displaced),
-the runs without a plan and why, and the samplers' calls and successes per strategy.
+Tables: per scene x strategy x walk planner x cost (success rate, outcomes, median and
+min-max of the planning time, cost, walking distance, walk efficiency and worst walk, objects
+displaced), how the runs kept their time limits per strategy (and walk planner), the runs
+without a plan and why, and the samplers' calls and successes per strategy. The walk planner
+is a column (and part of the plots' series) only when the sweep has another one than the
+default lattice.
 """
 
 from __future__ import annotations
@@ -31,9 +34,11 @@ from envmanip_tamp.bench.summary import (
     GroupSummary,
     Ordering,
     Spread,
+    TimeLimitSummary,
     best_rows,
     sampler_totals,
     summarise,
+    time_limit_summaries,
 )
 
 REPORT_MD = "report.md"
@@ -88,8 +93,22 @@ def _outcomes(g: GroupSummary) -> str:
     return ", ".join(f"{n} {status}" for status, n in g.statuses)
 
 
-def results_table(summaries: Sequence[GroupSummary]) -> Table:
-    """The main table: one line per scene x strategy x cost."""
+def _with_walk_planner(table: Table, walk_planners: Sequence[str] | None, after: str = "strategy") -> Table:
+    """``table`` with a ``walk planner`` column after the column ``after``, holding
+    ``walk_planners`` (one per line); ``table`` itself when they are None."""
+    if walk_planners is None:
+        return table
+    at = table.headers.index(after) + 1
+    return Table(
+        (*table.headers[:at], "walk planner", *table.headers[at:]),
+        tuple((*r[:at], w, *r[at:]) for r, w in zip(table.rows, walk_planners, strict=True)),
+        frozenset(i + (i >= at) for i in table.right),
+    )
+
+
+def results_table(summaries: Sequence[GroupSummary], show_walk_planner: bool = False) -> Table:
+    """The main table: one line per scene x strategy x walk planner x cost (the walk planner
+    column only with ``show_walk_planner``)."""
     headers = (
         "scene",
         "objects",
@@ -129,13 +148,14 @@ def results_table(summaries: Sequence[GroupSummary]) -> Table:
                 displaced,
             )
         )
-    return Table(headers, tuple(rows), frozenset({1, 4, 5, 7, 8, 9, 10, 11, 12, 13}))
+    table = Table(headers, tuple(rows), frozenset({1, 4, 5, 7, 8, 9, 10, 11, 12, 13}))
+    return _with_walk_planner(table, [g.walk_planner for g in summaries] if show_walk_planner else None)
 
 
 def unsolved_table(rows: Sequence[RunRow], ordering: Ordering) -> Table:
     """The runs without a plan: status and reason."""
     unsolved = sorted((r for r in rows if not r.solved), key=lambda r: (ordering.group_key(r), r.seed))
-    return Table(
+    table = Table(
         ("scene", "strategy", "cost", "seed", "status", "time (s)", "reason"),
         tuple(
             (r.scene, r.strategy, r.cost, str(r.seed), r.status, _number(r.planning_time_s), r.reason or "")
@@ -143,17 +163,55 @@ def unsolved_table(rows: Sequence[RunRow], ordering: Ordering) -> Table:
         ),
         frozenset({3, 5}),
     )
+    walk = [r.walk_planner for r in unsolved] if ordering.shows_walk_planner else None
+    return _with_walk_planner(table, walk)
 
 
 def sampler_table(rows: Sequence[RunRow], ordering: Ordering) -> Table:
-    """Calls and successes per strategy and sampler, summed over the runs."""
+    """Calls and successes per strategy (and walk planner) and sampler, summed over the runs."""
+    totals = sampler_totals(rows, ordering)
     lines = []
-    for t in sampler_totals(rows, ordering):
+    for t in totals:
         rate = "" if t.success_rate is None else f"{100 * t.success_rate:.0f} %"
         lines.append((t.strategy, t.sampler, str(t.calls), str(t.successes), rate))
-    return Table(
+    table = Table(
         ("strategy", "sampler", "calls", "successes", "success rate"), tuple(lines), frozenset({2, 3, 4})
     )
+    walk = [t.walk_planner for t in totals] if ordering.shows_walk_planner else None
+    return _with_walk_planner(table, walk)
+
+
+def time_limit_table(rows: Sequence[RunRow], ordering: Ordering) -> Table:
+    """Per strategy (and walk planner): the worst overrun of the planner's clock past the time
+    limit and its run, the runs past S + 5 % + 0.5 s, and the worst wall-clock overrun."""
+    summaries = time_limit_summaries(rows, ordering)
+    lines = []
+    for t in summaries:
+        worst = "" if t.worst is None else f"{t.worst.scene} {t.worst.cost} seed {t.worst.seed}"
+        lines.append(
+            (
+                t.strategy or "",
+                str(t.runs),
+                _number(t.worst_overrun_s),
+                worst,
+                str(t.over),
+                _number(t.wall_overrun_s),
+            )
+        )
+    table = Table(
+        (
+            "strategy",
+            "runs",
+            "worst overrun (s)",
+            "worst run",
+            "runs over S + 5 % + 0.5 s",
+            "worst wall-clock overrun (s)",
+        ),
+        tuple(lines),
+        frozenset({1, 2, 4, 5}),
+    )
+    walk = [t.walk_planner or "" for t in summaries] if ordering.shows_walk_planner else None
+    return _with_walk_planner(table, walk)
 
 
 @dataclass(frozen=True, slots=True)
@@ -201,29 +259,58 @@ def write_report(
                 pictures.append(
                     Picture(
                         name,
-                        f"{scene}: {row.strategy}, cost {row.cost}, seed {row.seed}, "
-                        f"displaced {', '.join(row.displaced) or 'nothing'}",
+                        f"{scene}: {ordering.series_label(row.strategy, row.walk_planner)}, cost {row.cost}, "
+                        f"seed {row.seed}, displaced {', '.join(row.displaced) or 'nothing'}",
                     )
                 )
-    tables = (results_table(summaries), unsolved_table(rows, ordering), sampler_table(rows, ordering))
+    tables = Tables(
+        results_table(summaries, ordering.shows_walk_planner),
+        time_limit_table(rows, ordering),
+        unsolved_table(rows, ordering),
+        sampler_table(rows, ordering),
+    )
     summary = _summary_line(rows, ordering)
-    write_atomic(folder / REPORT_MD, _markdown(summary, command, tables, figures, pictures))
-    write_atomic(folder / REPORT_HTML, _html(folder, summary, command, tables, figures, pictures))
+    time_limit = TimeLimitSummary.of(rows).describe()
+    write_atomic(folder / REPORT_MD, _markdown(summary, time_limit, command, tables, figures, pictures))
+    write_atomic(
+        folder / REPORT_HTML, _html(folder, summary, time_limit, command, tables, figures, pictures)
+    )
     return [folder / REPORT_MD, folder / REPORT_HTML, *(folder / f.file for f in figures + pictures)]
+
+
+@dataclass(frozen=True, slots=True)
+class Tables:
+    """The report's tables."""
+
+    results: Table
+    time_limit: Table
+    unsolved: Table
+    samplers: Table
+
+    @property
+    def results_title(self) -> str:
+        if "walk planner" in self.results.headers:
+            return "Results per scene, strategy, walk planner and cost"
+        return "Results per scene, strategy and cost"
 
 
 def _summary_line(rows: Sequence[RunRow], ordering: Ordering) -> str:
     seeds = len({r.seed for r in rows})
     when = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    walk = f"{len(ordering.walk_planners)} walk planners x " if ordering.shows_walk_planner else ""
     return (
         f"{len(rows)} runs: {len(ordering.scenes)} scenes x {len(ordering.strategies)} strategies x "
-        f"{len(ordering.costs)} costs x {seeds} seeds; envmanip-tamp {__version__}, {os.cpu_count()} CPUs, "
-        f"{when}."
+        f"{walk}{len(ordering.costs)} costs x {seeds} seeds; envmanip-tamp {__version__}, "
+        f"{os.cpu_count()} CPUs, {when}."
     )
 
 
 NOTES = (
-    ("time", "the planner's wall-clock time of every run, a run without a plan included"),
+    (
+        "time",
+        "the planner's wall-clock time of every run from when it began reading its inputs, a run "
+        "without a plan included",
+    ),
     ("cost", "the plan's cost under its criterion, over the solved runs"),
     ("walk", "the distance walked, approaches and carrying included (median of the solved runs)"),
     (
@@ -247,24 +334,46 @@ NOTES = (
 )
 """What the main table's columns mean: (column, meaning)."""
 
+TIME_LIMIT_NOTES = (
+    (
+        "worst overrun",
+        "the largest max(0, planning time - time limit S) by the planner's own clock, and its run "
+        "(the run closest to its limit when none went past it)",
+    ),
+    (
+        "runs over S + 5 % + 0.5 s",
+        "the runs that broke the time-limit rule by the planner's clock (a run killed 30 s past its "
+        "limit, a timeout row, counts)",
+    ),
+    (
+        "worst wall-clock overrun",
+        "the largest max(0, wall_s - S), wall_s the run's time as its process saw it, from the "
+        "process's start (the package's imports included, which the planner's clock leaves out) "
+        "to its result",
+    ),
+)
+"""What the time-limit table's columns mean: (column, meaning)."""
+
 
 def _markdown(
     summary: str,
+    time_limit: str,
     command: str | None,
-    tables: tuple[Table, Table, Table],
+    tables: Tables,
     figures: list[Picture],
     pictures: list[Picture],
 ) -> str:
-    results, unsolved, samplers = tables
     parts = ["# Benchmark report", "", summary]
     if command:
         parts += ["", f"Made by `{command}`"]
-    parts += ["", "## Results per scene, strategy and cost", "", results.markdown(), ""]
+    parts += ["", f"## {tables.results_title}", "", tables.results.markdown(), ""]
     parts += [f"- *{term}*: {meaning}" for term, meaning in NOTES] + [""]
-    if unsolved.rows:
-        parts += ["## Runs without a plan", "", unsolved.markdown(), ""]
-    if samplers.rows:
-        parts += ["## Sampler calls and successes", "", samplers.markdown(), ""]
+    parts += ["## Time limit", "", f"{time_limit}.", "", tables.time_limit.markdown(), ""]
+    parts += [f"- *{term}*: {meaning}" for term, meaning in TIME_LIMIT_NOTES] + [""]
+    if tables.unsolved.rows:
+        parts += ["## Runs without a plan", "", tables.unsolved.markdown(), ""]
+    if tables.samplers.rows:
+        parts += ["## Sampler calls and successes", "", tables.samplers.markdown(), ""]
     if figures:
         parts += ["## Plots", ""]
         parts += [f"![{f.caption}]({f.file})\n" for f in figures]
@@ -282,6 +391,11 @@ figure{margin:1em 0}img{max-width:100%}figcaption{font-size:0.9em;color:#444}
 code{background:#f4f4f4;padding:0 0.2em}"""
 
 
+def _html_notes(notes: Sequence[tuple[str, str]]) -> str:
+    items = "\n".join(f"<li><em>{html.escape(t)}</em>: {html.escape(m)}</li>" for t, m in notes)
+    return f"<ul>\n{items}\n</ul>"
+
+
 def _embedded(folder: Path, figure: Picture) -> str:
     data = base64.b64encode((folder / figure.file).read_bytes()).decode("ascii")
     caption = html.escape(figure.caption)
@@ -294,12 +408,12 @@ def _embedded(folder: Path, figure: Picture) -> str:
 def _html(
     folder: Path,
     summary: str,
+    time_limit: str,
     command: str | None,
-    tables: tuple[Table, Table, Table],
+    tables: Tables,
     figures: list[Picture],
     pictures: list[Picture],
 ) -> str:
-    results, unsolved, samplers = tables
     e = html.escape
     parts = [
         "<!DOCTYPE html>",
@@ -312,16 +426,18 @@ def _html(
     if command:
         parts.append(f"<p>Made by <code>{e(command)}</code></p>")
     parts += [
-        "<h2>Results per scene, strategy and cost</h2>",
-        results.html(),
-        "<ul>",
-        *(f"<li><em>{e(term)}</em>: {e(meaning)}</li>" for term, meaning in NOTES),
-        "</ul>",
+        f"<h2>{e(tables.results_title)}</h2>",
+        tables.results.html(),
+        _html_notes(NOTES),
+        "<h2>Time limit</h2>",
+        f"<p>{e(time_limit)}.</p>",
+        tables.time_limit.html(),
+        _html_notes(TIME_LIMIT_NOTES),
     ]
-    if unsolved.rows:
-        parts += ["<h2>Runs without a plan</h2>", unsolved.html()]
-    if samplers.rows:
-        parts += ["<h2>Sampler calls and successes</h2>", samplers.html()]
+    if tables.unsolved.rows:
+        parts += ["<h2>Runs without a plan</h2>", tables.unsolved.html()]
+    if tables.samplers.rows:
+        parts += ["<h2>Sampler calls and successes</h2>", tables.samplers.html()]
     if figures:
         parts += ["<h2>Plots</h2>", *(_embedded(folder, f) for f in figures)]
     if pictures:

@@ -1,8 +1,8 @@
 """A sweep's results on disk: ``results.json``, ``results.csv`` and the plans, kept current.
 
 Each finished run is added at once: its plan (if any) is written to
-``plans/SCENE.STRATEGY.WALK_PLANNER.COST.seedN.json``, then both tables are rewritten whole, each
-atomically (`envmanip_tamp.atomic`). So at any moment, an interrupt or a crash included,
+``plans/SCENE.STRATEGY.WALK_PLANNER.COST.seedN.json``, then both tables are rewritten whole,
+each atomically (`envmanip_tamp.atomic`). So at any moment, an interrupt or a crash included,
 the folder holds every run finished so far and no half-written file. ``results.json`` is
 the record ``--resume`` reads back; ``results.csv`` holds the same rows for spreadsheets,
 with one column per sampler for calls (``calls.NAME``) and for successes

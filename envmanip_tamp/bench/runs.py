@@ -1,8 +1,8 @@
 """The run matrix of a sweep, and what one run produces: a row.
 
-A sweep is every scene x strategy x walk planner x cost x seed (contract section 6). Each run is a
-`RunSpec`, a plain value that can cross process and machine boundaries; `execute_run`
-carries one out in the current process (load the inputs, solve, report), which
+A sweep is every scene x strategy x walk planner x cost x seed (contract section 6). Each
+run is a `RunSpec`, a plain value that can cross process and machine boundaries;
+`execute_run` carries one out in the current process (load the inputs, solve, report), which
 `envmanip_tamp.bench.executors` does in a fresh process per run. Its result is a `RunRow`,
 plus the plan file's text when the planner returned a plan.
 
@@ -98,7 +98,7 @@ class RunSpec:
 
     @property
     def label(self) -> str:
-        """``scene strategy cost seed N``, for messages (see `run_label`)."""
+        """``scene strategy cost seed N``, for messages (`run_label`)."""
         return run_label(self.key)
 
     def to_dict(self) -> dict[str, Any]:
@@ -109,16 +109,12 @@ class RunSpec:
         return cls(**{f.name: data[f.name] for f in fields(cls)})
 
 
-def series_name(strategy: str, walk_planner: str) -> str:
-    """``strategy``, or ``strategy/walk planner`` when the walk planner is not the default."""
-    return strategy if walk_planner == DEFAULT_WALK_PLANNER else f"{strategy}/{walk_planner}"
-
-
 def run_label(key: RunKey) -> str:
     """``scene strategy cost seed N`` (``strategy/walk planner`` for another walk planner
     than the default), for messages."""
     scene, strategy, walk_planner, cost, seed = key
-    return f"{scene} {series_name(strategy, walk_planner)} {cost} seed {seed}"
+    series = strategy if walk_planner == DEFAULT_WALK_PLANNER else f"{strategy}/{walk_planner}"
+    return f"{scene} {series} {cost} seed {seed}"
 
 
 def load_scenes(domain: Path | str, paths: Sequence[Path | str]) -> dict[SceneRef, Any]:

@@ -4,9 +4,9 @@
 the worker calls ``function(RunSpec)``, which returns a `RunOutcome`, and writes it
 (`RunOutcome.to_json`) to ``RESULT``, atomically. Anything the target raises becomes an
 ``error`` row. The row gets ``wall_s``: the wall-clock time from the worker's start (before
-it imports the package's modules) to its result. A run gets its own process so that it has its own world and OMPL seed
-(`envmanip_tamp.backends.ompl_planning.seed_ompl` seeds once per process), and so that a
-run that hangs or crashes can be killed without touching the others.
+it imports the package's modules) to its result. A run gets its own process so that it has
+its own world and OMPL seed (`envmanip_tamp.backends.ompl_planning.seed_ompl` seeds once per
+process), and so that a run that hangs or crashes can be killed without touching the others.
 
 The worker exits on its own when its parent process goes away, so that an interrupted
 sweep leaves no run behind. It is the entry point of its process: it configures logging

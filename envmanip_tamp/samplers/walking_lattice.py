@@ -10,13 +10,16 @@ A move costs its SE(2) length: the distance walked (m) plus `heading_weight` (m/
 angle turned. Every move between free cells is collision-free (the conservative grid's
 guarantee), so a lattice path is a real walk.
 
-`lattice_walk` finds the cheapest lattice path by A*: its heuristic is the 2-D geodesic
-distance to the goal cells through the cells free at some heading (a 2-D Dijkstra on the
-window's grid), which no lattice path can beat (it only drops the turns and the heading
-constraint): admissible and consistent, so the path is shortest on the lattice. The walk's
-ends need not be cell centres: a start or goal pose inside a free cell joins its centre
-within the cell; one inside a blocked cell (a stance next to an object) joins the free cells
-around it by straight moves checked like any other (`WalkingValidity.motion_valid`).
+`lattice_walk` finds a cheap lattice path by weighted A* (`EPSILON`): its heuristic is a lower
+bound on the cost still to go, the 2-D geodesic distance to the goal cells through the cells
+free at some heading (a Dijkstra on blocks of 3 x 3 cells, less a block diagonal), which no
+lattice path can beat (it drops the turns and the heading constraint), plus the turn still
+needed to reach a goal heading. The heuristic is admissible but not consistent (it is flat
+inside a block), so a state reached more cheaply after its expansion is expanded again
+(reopened): the path found costs at most ``epsilon`` times the lattice's shortest (with
+``epsilon=1``, exactly the shortest). The walk's ends need not be cell centres: a start or
+goal pose inside a free cell joins its centre within the cell; one inside a blocked cell (a
+stance next to an object) joins the free cells around it by certified straight moves.
 
 The lattice path is then smoothed: runs of equal moves are merged and the path is pulled
 taut (`envmanip_tamp.samplers.walking_path.pulled_taut`, whose every straight move the exact
@@ -255,7 +258,6 @@ def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]
     hturn = [epsilon * turn * min(min(abs(h - b), H - abs(h - b)) for b in goal_bins) for h in range(H)]
     g: dict[int, float] = {}
     parent: dict[int, int] = {}
-    closed = bytearray(H * plane)
     heap: list[tuple[float, float, int]] = []
     inf = math.inf
 
@@ -280,10 +282,9 @@ def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]
     pop, push = heapq.heappop, heapq.heappush
     while heap:
         f, hv, s = pop(heap)
-        if closed[s]:
-            continue
-        closed[s] = 1
         gs = g[s]
+        if f > gs + hv + 1e-9:
+            continue  # a stale entry: the state was reached more cheaply since (and reopened)
         target = targets.get(s)
         if target is not None:
             path = [s]
@@ -306,8 +307,6 @@ def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]
         here_turn = hturn[h]
         for offset, cost in moves:
             t = s + offset
-            if closed[t]:
-                continue
             gt = gs + cost
             if gt >= g.get(t, inf):
                 continue
@@ -329,8 +328,6 @@ def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]
         for dh in (1, -1):
             nh = (h + dh) % H
             t = nh * plane + rest
-            if closed[t]:
-                continue
             gt = gs + turn
             if gt >= g.get(t, inf):
                 continue

@@ -503,14 +503,15 @@ class _LatticeFound:
 
 
 def _lattice_walk(world: WalkingWorld, start: Pose2D, goals: Sequence[Pose2D], validity: WalkingValidity,
-                  cache: WalkingCache | None, budget: Budget, ignore: frozenset[str], exact: bool) -> _LatticeFound:
+                  cache: WalkingCache | None, budget: Budget, ignore: frozenset[str], exact: bool,
+                  deadline: float) -> _LatticeFound:
     """The shortest lattice path (``exact``: narrow passages checked exactly), merged and pulled
-    taut, certified; or why there is none."""
+    taut, certified; or why there is none. ``deadline``: the sampler call's (its budget's
+    ``time_s`` from the call's start, or the hard deadline)."""
     spec = GridSpec(LATTICE_RESOLUTION, LATTICE_HEADINGS, *map(tuple, world.bounds))
     lattice = (cache.lattice(world, spec, deadline=budget.stop_at) if cache is not None else
                IncrementalGrid(spec, world.footprint, world.fixed_footprints(), world.movable_footprints(),
                                deadline=budget.stop_at))
-    deadline = budget.deadline()
     present = world.movable_footprints(ignore=ignore)
 
     def certified(a: Pose2D, b: Pose2D) -> bool:
@@ -551,9 +552,12 @@ def smoothed(validity: WalkingValidity, path: np.ndarray) -> np.ndarray:
     """A certified ``path`` pulled taut (`pulled_taut`), then resampled every
     `SMOOTHING_STEPS` metres and pulled taut again, so that corners are cut between waypoints
     too (a lattice path's corners lie on cell centres). Certified, never longer, deterministic."""
+    path = np.asarray(path, dtype=float).reshape(-1, 3)
     out = pulled_taut(validity, path)
     for step in SMOOTHING_STEPS:
         out = pulled_taut(validity, densify(out, step_m=step, radius_m=0.0))
+    out = out.copy()
+    out[0], out[-1] = path[0], path[-1]  # the ends exactly (resampling rounds them in the last bit)
     return out
 
 
@@ -570,7 +574,10 @@ def pulled_taut(validity: WalkingValidity, path: np.ndarray) -> np.ndarray:
     last = len(path) - 1
     while i < last:
         farther = np.unique(np.linspace(i + 2, last, PULL_TRIES).round().astype(int))[::-1] if i + 2 <= last else ()
-        nxt = next((int(j) for j in farther if validity.motion_certified(path[i], path[j])), i + 1)
+        # the sampled check first (mostly decided by the clearance field): a blocked candidate
+        # fails it at once, while certifying it would creep along the obstacle first
+        nxt = next((int(j) for j in farther
+                    if validity.motion_valid(path[i], path[j]) and validity.motion_certified(path[i], path[j])), i + 1)
         kept.append(nxt)
         i = nxt
     return path[kept]
@@ -668,7 +675,7 @@ def _sample_walking_path(world: WalkingWorld, start: Pose2D, goal: Goal, *, rng:
         # whether any walk can exist; if it does not rule one out, the lattice with the passages
         # the conservative grid closes checked exactly; then RRT-Connect
         for exact in (False, True):
-            found = _lattice_walk(world, start, goals, validity, cache, budget, ignore, exact)
+            found = _lattice_walk(world, start, goals, validity, cache, budget, ignore, exact, deadline)
             if found.path is not None:
                 return done(found.path, found.how)
             log.debug("walk %s -> %s: %s", start, goals[0], found.how)

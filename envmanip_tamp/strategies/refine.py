@@ -330,10 +330,14 @@ def _release_at(ctx: PlanningContext, name: str, grasp_q: np.ndarray, stance: Po
     return None
 
 
-CARRY_PLANNER = "aorrtc"
-"""OMPL planner of carrying motions: asymptotically optimal RRT-Connect, improving its path until
-`CARRY_CHECKS` (RRT-Connect's first path drags an object out of a doorway with a detour of up to
-2.6x the straight distance; AORRTC's within 1.1x on the catalogue)."""
+CARRY_PLANNERS = (("rrtconnect", CARRY_CHECKS), ("aorrtc", 4000))
+"""OMPL planners of a carrying motion, in turn: RRT-Connect's first path (cheap), and, if it is
+longer than `CARRY_GOOD` times the straight distance, asymptotically optimal RRT-Connect
+improving its path for a count of checks (RRT-Connect drags an object out of a doorway with a
+detour of up to 2.6x the straight distance; AORRTC's path is within 1.1x on the catalogue); the
+shorter is taken."""
+CARRY_GOOD = 1.3
+"""A carrying path this many times the straight distance (+ 5 cm) needs no better one."""
 CARRY_TIME_S = 10.0
 """Safety net (s) for planning one carrying motion (it stops on `CARRY_CHECKS`)."""
 
@@ -358,11 +362,22 @@ def _plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D,
     (lo_x, lo_y), (hi_x, hi_y) = ctx.scene.bounds
     box = ((max(lo_x, min(a.x, b.x) - reach), max(lo_y, min(a.y, b.y) - reach)),
            (min(hi_x, max(a.x, b.x) + reach), min(hi_y, max(a.y, b.y) + reach)))
-    plan = plan_se2(valid, a.as_tuple(), [b.as_tuple()], box, time_limit_s=min(CARRY_TIME_S, seconds_left(deadline)),
-                    max_checks=CARRY_CHECKS, validity_resolution_m=0.01, planner=CARRY_PLANNER)
-    if plan.path is None:
-        return None
-    return _carry_taut([Pose2D(*row) for row in plan.path], valid)
+    best: list[Pose2D] | None = None
+    for planner, checks in CARRY_PLANNERS:
+        plan = plan_se2(valid, a.as_tuple(), [b.as_tuple()], box,
+                        time_limit_s=min(CARRY_TIME_S, seconds_left(deadline)), max_checks=checks,
+                        validity_resolution_m=0.01, planner=planner)
+        if plan.path is not None:
+            path = _carry_taut([Pose2D(*row) for row in plan.path], valid)
+            if best is None or _path_length(path) < _path_length(best):
+                best = path
+        if best is not None and _path_length(best) <= CARRY_GOOD * a.distance_to(b) + 0.05:
+            break
+    return best
+
+
+def _path_length(path: Sequence[Pose2D]) -> float:
+    return sum(p.distance_to(q) for p, q in zip(path[:-1], path[1:]))
 
 
 def _carry_taut(path: list[Pose2D], valid) -> list[Pose2D]:

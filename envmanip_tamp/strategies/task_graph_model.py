@@ -308,7 +308,10 @@ def _walking_distances(
     adjacency = coo_matrix((np.concatenate(weights), ends), shape=(n, n)).tocsr()
     xs, ys = spec.cell_centres()
     fx, fy = xs[free // ny_], ys[free % ny_]
-    snapped = np.array([int(np.argmin((fx - x) ** 2 + (fy - y) ** 2)) for x, y in anchors])
+    from scipy.spatial import cKDTree
+
+    snapped = cKDTree(np.stack([fx, fy], axis=1)).query(np.asarray(anchors, dtype=float).reshape(-1, 2))[1]
+    snapped = np.asarray(snapped, dtype=np.int64)
     if pairs is None:
         dist = dijkstra(adjacency, directed=False, indices=snapped)[:, snapped]
         return np.where(np.isfinite(dist), dist, euclid)

@@ -16,11 +16,12 @@ def fake_spec(
     seed: int = 0,
     *,
     strategy: str = "task-graph",
+    walk_planner: str = "lattice",
     cost: str = "distance",
     time_limit_s: float = 5.0,
 ) -> RunSpec:
     """A spec for a fake target (its files are never read)."""
-    return RunSpec("domain.pddl", f"{scene}.yaml", scene, 2, strategy, cost, seed, time_limit_s)
+    return RunSpec("domain.pddl", f"{scene}.yaml", scene, 2, strategy, walk_planner, cost, seed, time_limit_s)
 
 
 class RunLog:

@@ -13,11 +13,12 @@ import pytest
 
 from envmanip_tamp.bench.results import read_rows
 from envmanip_tamp.cli import main
+from envmanip_tamp.samplers.walking_path import walk_planners
 from envmanip_tamp.strategies.registry import STRATEGIES
 from tests.conftest import DOMAIN, REPO
 
 SCENES = ["scenes/free_walk.yaml", "scenes/doorway_chair.yaml", "scenes/unsolvable.yaml"]
-TIMING = ("planning_time_s", "run_time_s")
+TIMING = ("planning_time_s", "run_time_s", "wall_s", "overrun_s")
 
 
 @pytest.fixture(scope="module")
@@ -47,6 +48,8 @@ def test_sweep_writes_every_file_of_the_contract(sweep):
     ):
         assert (out / name).is_file(), name
     assert result.stdout.startswith("bench: ")
+    overrun = r"^time limit: worst overrun \d+\.\d\d s \(run .+\), runs over S \+ 5 % \+ 0\.5 s: \d+ of 12$"
+    assert re.search(overrun, result.stdout, re.MULTILINE), result.stdout
     assert f"wrote {out / 'results.csv'}" in result.stdout
     assert "Traceback" not in result.stderr
 
@@ -55,12 +58,15 @@ def test_sweep_has_a_row_per_scene_strategy_cost_and_seed_with_the_catalogued_ou
     out, _ = sweep
     rows = read_rows(out / "results.json")
     assert sorted(r.key for r in rows) == sorted(
-        (scene, strategy, cost, 0)
+        (scene, strategy, "lattice", cost, 0)
         for scene in ("free_walk", "doorway_chair", "unsolvable")
         for strategy in STRATEGIES
         for cost in ("distance", "workload")
     )
     for row in rows:
+        assert row.walk_planner == "lattice"
+        assert 0 < row.wall_s <= row.run_time_s  # the run's own clock, inside the sweep's
+        assert row.overrun_s is not None
         if row.scene == "unsolvable":
             assert row.status == "unsolvable" and row.walk_bound_m is None and row.walk_efficiency is None
             continue
@@ -88,6 +94,9 @@ def test_report_has_a_table_line_per_group_and_embeds_its_pictures(sweep):
             for cost in ("distance", "workload"):
                 assert f"| {scene} | {objects} | {strategy} | {cost} | 1 |" in md
     assert "| doorway_chair | 1 | task-graph | distance | 1 | 100 % | 1 solved |" in md
+    assert "walk planner" not in md  # only the default swept: no column
+    assert "## Time limit\n\ntime limit: worst overrun " in md
+    assert "--walk-planners lattice --costs distance,workload" in md
     assert "![doorway_chair: " in md
     page = (out / "report.html").read_text()
     images = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
@@ -108,6 +117,12 @@ def test_report_has_a_table_line_per_group_and_embeds_its_pictures(sweep):
             "distance,beauty",
             "error: --costs: unknown cost 'beauty' (expected a comma-separated list of ",
         ),
+        (
+            "--walk-planners",
+            "lattice,astar",
+            "error: --walk-planners: unknown walk planner 'astar' (expected a comma-separated list of "
+            + ", ".join(walk_planners()),
+        ),
         ("--seeds", "0", "error: --seeds: not a number of seeds: 0 (expected at least 1)"),
     ],
 )
@@ -117,6 +132,29 @@ def test_bad_option_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, opti
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(message), err
     assert not out.exists()
+
+
+def test_walk_planners_are_an_axis_of_the_sweep_with_real_runs(tmp_path, capsys):
+    out = tmp_path / "out"
+    options = ["--strategies", "task-graph", "--costs", "distance", "--walk-planners", "lattice,rrtconnect"]
+    options += ["--time-limit", "30", "-o", str(out)]
+    assert main(["bench", str(DOMAIN), str(REPO / SCENES[0]), *options]) == 0
+    rows = read_rows(out / "results.json")
+    assert sorted(r.key for r in rows) == [
+        ("free_walk", "task-graph", "lattice", "distance", 0),
+        ("free_walk", "task-graph", "rrtconnect", "distance", 0),
+    ]
+    assert all(r.status == "solved" for r in rows), [r.reason for r in rows]
+    assert {r.plan_file for r in rows} == {
+        "plans/free_walk.task-graph.lattice.distance.seed0.json",
+        "plans/free_walk.task-graph.rrtconnect.distance.seed0.json",
+    }
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert {"walk_planner", "wall_s", "overrun_s"} <= set(header)
+    md = (out / "report.md").read_text()
+    assert "| free_walk | 5 | task-graph | rrtconnect | distance | 1 | 100 % |" in md
+    assert "| free_walk | 5 | task-graph | lattice | distance | 1 | 100 % |" in md
+    assert "time limit: worst overrun " in capsys.readouterr().out
 
 
 def test_missing_scene_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys):

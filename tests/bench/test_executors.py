@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import time
 
-from envmanip_tamp.bench.executors import Isolation, LocalExecutor, run_isolated
+from envmanip_tamp.bench.executors import KILL_MARGIN_S, Isolation, LocalExecutor, run_isolated
 from envmanip_tamp.bench.runs import RunSpec
 from tests.bench.conftest import fake_spec
 from tests.bench.fakes import TARGET
@@ -20,7 +20,7 @@ def fake(name: str, margin_s: float = 5.0) -> Isolation:
 def test_a_run_returns_its_row_from_its_own_process(run_log):
     outcome = run_isolated(fake_spec("a", 1), fake("solved"))
     row = outcome.row
-    assert row.status == "solved" and row.key == ("a", "task-graph", "distance", 1)
+    assert row.status == "solved" and row.key == ("a", "task-graph", "lattice", "distance", 1)
     assert row.sampler_calls == (("walking-path", 3),) and row.sampler_successes == (("walking-path", 2),)
     assert row.run_time_s is not None and row.run_time_s > 0
     (line,) = run_log.path.read_text().splitlines()
@@ -46,6 +46,8 @@ def test_a_run_past_its_hard_limit_is_killed_and_is_a_timeout_row(run_log):
     assert row.status == "timeout"
     assert row.reason.startswith("killed at the hard limit of 1.5 s (time limit 0.5 s + 1 s)")
     assert run_log.starts() == ["a task-graph distance seed 0"]
+    assert row.overrun_s >= 1.0 and row.over_time_limit and row.wall_s is None  # no word from the run
+    assert KILL_MARGIN_S == 30.0 and Isolation().kill_after_s(fake_spec(time_limit_s=60.0)) == 90.0
 
 
 def test_the_planners_own_time_limit_gives_a_timeout_row():
@@ -55,6 +57,7 @@ def test_the_planners_own_time_limit_gives_a_timeout_row():
         "doorway_chair",
         1,
         "task-graph",
+        "lattice",
         "distance",
         0,
         0.001,

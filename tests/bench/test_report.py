@@ -10,7 +10,14 @@ import pytest
 
 from envmanip_tamp.bench.report import write_report
 from envmanip_tamp.bench.runs import spec_row
-from envmanip_tamp.bench.summary import Ordering, best_rows, sampler_totals, summarise
+from envmanip_tamp.bench.summary import (
+    Ordering,
+    TimeLimitSummary,
+    best_rows,
+    sampler_totals,
+    summarise,
+    time_limit_summaries,
+)
 from tests.bench.conftest import fake_spec
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -107,3 +114,87 @@ def test_report_files_hold_the_table_rows_and_the_plots(tmp_path):
     images = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
     assert len(images) == 4 and all(base64.b64decode(i).startswith(PNG) for i in images)
     assert "<script" not in page and "http" not in page  # self-contained
+
+
+def walk_planner_rows():
+    def run(walk_planner, seed, time_s, limit=2.0, status="solved", wall_s=None):
+        return spec_row(
+            fake_spec("room", seed, walk_planner=walk_planner, time_limit_s=limit),
+            status,
+            None if status == "solved" else "time limit reached",
+            planning_time_s=time_s,
+            wall_s=wall_s,
+            cost_value=10.0 if status == "solved" else None,
+            walk_distance_m=10.0 if status == "solved" else None,
+            sampler_calls={"walking-path": 2},
+            sampler_successes={"walking-path": 1},
+        )
+
+    return [
+        run("lattice", 0, 1.0, wall_s=2.2),
+        run("lattice", 1, 1.5, wall_s=2.9),
+        run("rrtconnect", 0, 2.4, status="timeout", wall_s=3.6),  # 0.4 s over: within 2 + 5 % + 0.5
+        run("rrtconnect", 1, 2.7, status="timeout", wall_s=3.9),  # 0.7 s over: past it
+        run("rrtconnect", 2, 33.0, status="timeout"),  # killed at the hard limit, no wall time
+    ]
+
+
+def test_groups_and_tables_split_by_walk_planner_when_more_than_one_is_swept(tmp_path):
+    data = walk_planner_rows()
+    ordering = Ordering.of(
+        data, scenes=["room"], strategies=["task-graph"], walk_planners=["lattice", "rrtconnect"]
+    )
+    assert ordering.series == (("task-graph", "lattice"), ("task-graph", "rrtconnect"))
+    lattice, rrt = summarise(data, ordering)
+    assert (lattice.walk_planner, lattice.runs, lattice.solved) == ("lattice", 2, 2)
+    assert (rrt.walk_planner, rrt.runs, rrt.solved) == ("rrtconnect", 3, 0)
+    assert [(t.walk_planner, t.calls) for t in sampler_totals(data, ordering)] == [
+        ("lattice", 4),
+        ("rrtconnect", 6),
+    ]
+    write_report(tmp_path, data, {}, ordering)
+    md = (tmp_path / "report.md").read_text()
+    assert "## Results per scene, strategy, walk planner and cost" in md
+    assert "| scene | objects | strategy | walk planner | cost | runs | solved |" in md
+    assert "| room | 2 | task-graph | lattice | distance | 2 | 100 % | 2 solved | 1.25 |" in md
+    assert "| room | 2 | task-graph | rrtconnect | distance | 3 | 0 % | 3 timeout | 2.70 |" in md
+    assert "| room | task-graph | rrtconnect | distance | 1 | timeout | 2.70 | time limit reached |" in md
+    assert "| task-graph | rrtconnect | walking-path | 6 | 3 | 50 % |" in md
+    assert "5 runs: 1 scenes x 1 strategies x 2 walk planners x 1 costs x 3 seeds" in md
+
+
+def test_the_walk_planner_column_is_left_out_when_only_the_lattice_is_swept(tmp_path):
+    data = [r for r in walk_planner_rows() if r.walk_planner == "lattice"]
+    ordering = Ordering.of(data, scenes=["room"], strategies=["task-graph"], walk_planners=["lattice"])
+    assert not ordering.shows_walk_planner and ordering.series_label("task-graph", "lattice") == "task-graph"
+    write_report(tmp_path, data, {}, ordering)
+    md = (tmp_path / "report.md").read_text()
+    assert "walk planner" not in md and "| room | 2 | task-graph | distance | 2 | 100 % |" in md
+
+
+def test_time_limit_summary_names_the_worst_overrun_and_counts_the_runs_past_the_rule(tmp_path):
+    data = walk_planner_rows()
+    ordering = Ordering.of(data, walk_planners=["lattice", "rrtconnect"])
+    lattice, rrt = time_limit_summaries(data, ordering)
+    assert (lattice.walk_planner, lattice.runs, lattice.over) == ("lattice", 2, 0)
+    assert lattice.worst_overrun_s == 0.0
+    assert lattice.worst.seed == 1  # closest to its limit
+    assert lattice.wall_overrun_s == pytest.approx(0.9)
+    assert (rrt.runs, rrt.over, rrt.worst.seed) == (3, 2, 2)
+    assert rrt.worst_overrun_s == pytest.approx(31.0)
+    assert rrt.wall_overrun_s == pytest.approx(1.9)  # the killed run has no wall time
+    line = TimeLimitSummary.of(data).describe()
+    assert line == (
+        "time limit: worst overrun 31.00 s (run room task-graph/rrtconnect distance seed 2), "
+        "runs over S + 5 % + 0.5 s: 2 of 5"
+    )
+    write_report(tmp_path, data, {}, ordering)
+    md = (tmp_path / "report.md").read_text()
+    assert f"## Time limit\n\n{line}.\n" in md
+    assert (
+        "| strategy | walk planner | runs | worst overrun (s) | worst run | runs over S + 5 % + 0.5 s |"
+        " worst wall-clock overrun (s) |" in md
+    )
+    assert "| task-graph | lattice | 2 | 0.00 | room distance seed 1 | 0 | 0.90 |" in md
+    assert "| task-graph | rrtconnect | 3 | 31.00 | room distance seed 2 | 2 | 1.90 |" in md
+    assert "worst overrun 31.00 s" in (tmp_path / "report.html").read_text()

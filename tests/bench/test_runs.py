@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from envmanip_tamp.bench.runs import (
+    DEFAULT_WALK_PLANNER,
     RunOutcome,
     RunRow,
     SceneRef,
+    execute_run,
     names_from_option,
     plan_row,
     run_matrix,
@@ -15,7 +19,9 @@ from envmanip_tamp.bench.runs import (
 )
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.plan.model import Metrics, Plan, WalkStep
+from envmanip_tamp.samplers.walking_path import LATTICE
 from tests.bench.conftest import fake_spec
+from tests.conftest import DOMAIN, SCENES
 
 
 def test_matrix_has_every_scene_strategy_cost_and_seed_once_scenes_outermost():
@@ -23,12 +29,40 @@ def test_matrix_has_every_scene_strategy_cost_and_seed_once_scenes_outermost():
     specs = run_matrix("d.pddl", scenes, ["task-graph", "backtrack"], ["distance", "workload"], range(3), 7.5)
     assert len(specs) == 2 * 2 * 2 * 3
     assert len({s.key for s in specs}) == len(specs)
-    assert specs[0].key == ("one", "task-graph", "distance", 0)
-    assert specs[1].key == ("one", "task-graph", "distance", 1)
-    assert specs[-1].key == ("two", "backtrack", "workload", 2)
+    assert specs[0].key == ("one", "task-graph", "lattice", "distance", 0)
+    assert specs[1].key == ("one", "task-graph", "lattice", "distance", 1)
+    assert specs[-1].key == ("two", "backtrack", "lattice", "workload", 2)
     assert [s.scene for s in specs[:12]] == ["one"] * 12
     assert {(s.scene_file, s.movables) for s in specs} == {("s1.yaml", 1), ("s2.yaml", 4)}
     assert all(s.time_limit_s == 7.5 and s.domain == "d.pddl" for s in specs)
+
+
+def test_the_walk_planner_axis_multiplies_the_runs_inside_each_strategy():
+    scenes = [SceneRef("s1.yaml", "one", 1), SceneRef("s2.yaml", "two", 4)]
+    walks = ["lattice", "rrtconnect", "rrtstar"]
+    specs = run_matrix("d.pddl", scenes, ["task-graph", "backtrack"], ["distance"], range(2), 5.0, walks)
+    assert len(specs) == 2 * 2 * 3 * 1 * 2
+    assert len({s.key for s in specs}) == len(specs)
+    assert [s.key[1:3] for s in specs[:6:2]] == [
+        ("task-graph", "lattice"),
+        ("task-graph", "rrtconnect"),
+        ("task-graph", "rrtstar"),
+    ]
+    assert specs[6].key == ("one", "backtrack", "lattice", "distance", 0)
+    assert specs[4].label == "one task-graph/rrtstar distance seed 0"
+    assert specs[0].label == "one task-graph distance seed 0"  # the default walk planner is not named
+    assert DEFAULT_WALK_PLANNER == LATTICE  # spelled out in runs.py, so that rows import no sampler
+
+
+def test_the_walk_planner_reaches_the_planner():
+    spec = replace(
+        fake_spec("doorway_chair", walk_planner="nowhere"),
+        domain=str(DOMAIN),
+        scene_file=str(SCENES / "doorway_chair.yaml"),
+    )
+    row = execute_run(spec).row
+    assert row.status == "error" and row.walk_planner == "nowhere"
+    assert "unknown walking planner 'nowhere'" in row.reason and "rrtconnect" in row.reason
 
 
 def test_option_lists_keep_order_drop_duplicates_and_reject_unknown_names():
@@ -86,9 +120,31 @@ def test_a_plans_row_carries_its_walk_efficiency_and_a_failed_plan_is_a_failed_r
     assert not row.solved
 
 
+def test_a_row_records_its_overrun_past_the_time_limit_and_whether_it_broke_the_rule():
+    def timed(planning_time_s, limit=10.0):
+        return spec_row(fake_spec(time_limit_s=limit), "timeout", "time limit reached",
+                        planning_time_s=planning_time_s, wall_s=planning_time_s + 1.0)
+
+    assert timed(9.0).overrun_s == 0.0 and not timed(9.0).over_time_limit
+    assert timed(10.9).overrun_s == pytest.approx(0.9) and not timed(10.9).over_time_limit  # S + 5 % + 0.5
+    assert timed(11.1).overrun_s == pytest.approx(1.1) and timed(11.1).over_time_limit
+    assert spec_row(fake_spec(), "error", "died").overrun_s is None
+    data = timed(11.1).to_dict()
+    assert data["overrun_s"] == pytest.approx(1.1) and data["wall_s"] == pytest.approx(12.1)
+    assert RunRow.from_dict(data) == timed(11.1)  # the overrun is derived, not read back
+
+
 def test_rows_of_an_older_sweep_load_without_the_shortest_walk_they_had():
     row = spec_row(fake_spec(), "solved", None, walk_distance_m=8.0)
     old = {k: v for k, v in row.to_dict().items() if not k.startswith("walk_")}
     old.update(walk_distance_m=8.0, shortest_walk_m=6.0, path_efficiency=0.75)
     again = RunRow.from_dict(old)
     assert again.walk_distance_m == 8.0 and again.walk_efficiency is None
+
+
+def test_rows_from_before_the_walk_planner_axis_load_as_lattice_runs():
+    row = spec_row(fake_spec("a", 3), "solved", None, planning_time_s=1.0)
+    old = {k: v for k, v in row.to_dict().items() if k not in ("walk_planner", "wall_s", "overrun_s")}
+    again = RunRow.from_dict(old)
+    assert again == row and again.key == ("a", "task-graph", "lattice", "distance", 3)
+    assert again.wall_s is None

@@ -9,7 +9,8 @@ import json
 import pytest
 
 from envmanip_tamp.bench.executors import Isolation, LocalExecutor
-from envmanip_tamp.bench.results import ResultStore, read_rows
+from envmanip_tamp.bench.results import ResultStore, plan_file_name, read_rows
+from envmanip_tamp.bench.runs import SceneRef, run_matrix
 from envmanip_tamp.bench.sweep import run_sweep
 from envmanip_tamp.errors import InputError
 from tests.bench.conftest import fake_spec
@@ -88,3 +89,35 @@ def test_a_results_file_that_is_not_ours_is_a_one_line_input_error(tmp_path):
         ResultStore.open(tmp_path, resume=True)
     assert len(info.value.problems) == 1
     assert "not a results file" in str(info.value.problems[0])
+
+
+def test_rows_carry_their_walk_planner_and_times_in_both_tables(tmp_path, run_log):
+    specs = [fake_spec("a", walk_planner="lattice"), fake_spec("a", walk_planner="rrtconnect")]
+    run_sweep(specs, ResultStore.open(tmp_path, resume=False), executor("solved"))
+    rows = read_rows(tmp_path / "results.json")
+    assert sorted(r.walk_planner for r in rows) == ["lattice", "rrtconnect"]
+    assert all(r.wall_s is not None and 0 < r.wall_s <= r.run_time_s for r in rows)  # the worker's own clock
+    with open(tmp_path / "results.csv", newline="") as handle:
+        table = list(csv.DictReader(handle))
+    assert sorted(line["walk_planner"] for line in table) == ["lattice", "rrtconnect"]
+    assert all(float(line["overrun_s"]) == 0.0 and float(line["wall_s"]) > 0 for line in table)
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert all(row["overrun_s"] == 0.0 for row in data["rows"])
+    assert plan_file_name(specs[1].key) == "plans/a.task-graph.rrtconnect.distance.seed0.json"
+
+
+def test_resume_counts_rows_without_a_walk_planner_as_lattice_runs(tmp_path, run_log):
+    old = fake_spec("a").to_dict()
+    row = {k: old[k] for k in ("scene", "scene_file", "movables", "strategy", "cost", "seed", "time_limit_s")}
+    row.update(status="solved", planning_time_s=1.0, run_time_s=2.0, displaced=["chair"])
+    (tmp_path / "results.json").write_text(json.dumps({"format": "envmanip-bench/1", "rows": [row]}))
+    specs = run_matrix(
+        "domain.pddl", [SceneRef("a.yaml", "a", 2)], ["task-graph"], ["distance"], [0], 5.0,
+        ["lattice", "rrtconnect"],
+    )
+    summary = run_sweep(specs, ResultStore.open(tmp_path, resume=True), executor("solved"))
+    assert (summary.ran, summary.skipped) == (1, 1)
+    assert run_log.starts() == ["a task-graph/rrtconnect distance seed 0"]
+    rows = {r.walk_planner: r for r in read_rows(tmp_path / "results.json")}
+    assert set(rows) == {"lattice", "rrtconnect"}
+    assert rows["lattice"].planning_time_s == 1.0 and rows["lattice"].wall_s is None  # kept as it was

@@ -127,6 +127,12 @@ def sample(world, start, goal, seed=0, **kw):
     return sample_walking_path(world, start, goal, rng=np.random.default_rng(seed), **kw)
 
 
+def conservative_grid(world, spec: GridSpec | None = None):
+    """`build_grid`'s conservative grid of the world as it stands (the sampler's lattice spec)."""
+    spec = spec or GridSpec(LATTICE_RESOLUTION, LATTICE_HEADINGS, *world.bounds)
+    return build_grid(world.obstacle_footprints(), spec, world.footprint, mode="conservative")
+
+
 def lattice_of(world, spec: GridSpec = SPEC) -> IncrementalGrid:
     return IncrementalGrid(spec, world.footprint, world.fixed_footprints(), world.movable_footprints())
 
@@ -261,10 +267,10 @@ def test_incremental_grid_building_past_its_deadline_raises():
 
 @pytest.fixture(scope="module", params=[0, 1, 2], ids=lambda s: f"clutter{s}")
 def clutter(request):
-    """A clutter world, its lattice and its labelled conservative grid."""
+    """A clutter world, its lattice and its labelled conservative grid (`build_grid`'s)."""
     world = clutter_world(request.param)
     lattice = lattice_of(world)
-    grid = lattice.grid(world.movable_footprints())
+    grid = conservative_grid(world)
     grid.label()
     return request.param, world, lattice, grid
 
@@ -402,7 +408,7 @@ def shortest_queries(count_per_world: int = 5):
     for seed in range(3):
         world = clutter_world(seed)
         lattice = lattice_of(world, COARSE)
-        grid = lattice.grid(world.movable_footprints())
+        grid = conservative_grid(world, COARSE)
         rng = np.random.default_rng(seed)
         free = np.argwhere(grid.free)
         for _ in range(count_per_world):
@@ -431,12 +437,6 @@ def test_the_lattice_cost_is_within_epsilon_of_the_lattice_shortest_path(coarse_
     assert np.mean(ratios) <= 1.05  # "in practice within a few per cent" (`EPSILON`)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: plain A* (epsilon=1) is documented to return the lattice's shortest path ('admissible and "
-    "consistent, so the path is shortest'), but the 3x3-block heuristic (_coarse_geodesic) is only "
-    "admissible, not consistent (it is flat inside a block and drops by up to 3 cell diagonals at a "
-    "block edge), and _astar never reopens a closed state: paths up to ~5 % longer than the "
-    "lattice's shortest (HEURISTIC_BLOCK=1 gives the exact optimum)"))
 def test_plain_astar_returns_the_lattice_shortest_path(coarse_queries):
     never = lambda a, b: False  # noqa: E731
     worst = 1.0
@@ -450,7 +450,8 @@ def test_plain_astar_returns_the_lattice_shortest_path(coarse_queries):
 
 
 def smoothed_lattice_walk(world, start: Pose2D, goal: Pose2D, **kw):
-    """The lattice path, merged and pulled taut as the sampler does, and the raw search result."""
+    """The lattice path merged and pulled taut (`pulled_taut`, the first step of the sampler's
+    smoothing), and the raw search result."""
     validity = WalkingValidity(world)
     found = lattice_walk(lattice_of(world), world.movable_footprints(), start, [goal],
                          joins=certified_joins(validity), **kw)
@@ -492,10 +493,10 @@ def centre_round_the_grown_wall(tip_y: float, start: Pose2D) -> float:
 @pytest.mark.parametrize("tip_y", [2.5, 3.0])
 def test_round_a_wall_end_the_walk_is_within_3_percent_of_the_taut_string_at_its_heading(tip_y):
     """Start and goal face +x. Turning costs `TURN_WEIGHT` m/rad on the lattice, and hugging the
-    wall end at the footprint's half depth needs about 4.7 rad of turning to save about 0.3 m:
-    the lattice's shortest walk keeps (about) the heading, so its reference is the taut string
-    round the wall grown by the footprint at heading 0. The centre's shortest path with free
-    turning is a lower bound it can never beat."""
+    wall end at the footprint's half depth takes about 4.3 rad of turning (0.43 m) to save about
+    0.25 m: the lattice's shortest walk keeps (about) its heading, so its reference is the taut
+    string round the wall grown by the footprint at heading 0 (the walk is about 6 % longer than
+    the centre's shortest path with free turning, a lower bound it can never beat)."""
     world = wall_world(tip_y)
     start, goal = Pose2D(1.0, 0.8, 0.0), Pose2D(5.0, 0.8, 0.0)
     out = sample(world, start, goal)
@@ -525,9 +526,7 @@ def test_with_free_turning_the_lattice_walk_round_a_wall_end_is_within_3_percent
 
 
 def conservative_connects(world, start: Pose2D, goal: Pose2D) -> bool:
-    grid = lattice_of(world, GridSpec(LATTICE_RESOLUTION, LATTICE_HEADINGS, *world.bounds)).grid(
-        world.movable_footprints())
-    return grid.connected(start, goal)
+    return conservative_grid(world).connected(start, goal)
 
 
 def test_a_gap_narrower_than_the_robot_is_sidestepped_on_the_conservative_lattice():
@@ -564,7 +563,7 @@ def test_a_walk_from_and_to_stances_touching_boxes_is_found():
     world = FootprintWalkingWorld(FLOOR, FOOT, {
         "crate": box(1.5, 2.0, 0.6, 0.6), "cart": box(4.5, 1.0, 0.4, 0.8, 0.3),
         "wall": box(3.0, 3.0, 0.1, 2.0)})
-    grid = lattice_of(world).grid(world.movable_footprints())
+    grid = conservative_grid(world)
     c, s = math.cos(0.3), math.sin(0.3)
     for gap in (0.0, 0.0005):  # the front face on the box's face, or half a millimetre off it
         start = Pose2D(1.2 - FOOT[0] / 2.0 - gap, 2.0, 0.0)
@@ -594,11 +593,13 @@ def test_a_stance_deep_in_an_alcove_is_reached_through_the_exact_lattice():
 # --- determinism and budgets --------------------------------------------------------------
 
 
-def test_the_same_walk_gives_the_same_waypoints_whatever_the_seed():
+def test_the_same_walk_gives_the_same_waypoints_whatever_the_seed_or_the_cache():
     world = clutter_world(0)
     start, goal = Pose2D(0.4, 2.0, 0.0), Pose2D(5.6, 0.5, 0.0)
     shared = WalkingCache()
-    calls = ((0, WalkingCache()), (0, shared), (0, shared), (1, WalkingCache()), (7, shared))
+    elsewhere = WalkingCache()  # its lattice was built on another world's objects
+    assert sample(wall_world(2.5), Pose2D(1.0, 0.8, 0.0), Pose2D(5.0, 0.8, 0.0), cache=elsewhere).ok
+    calls = ((0, WalkingCache()), (0, shared), (0, shared), (1, WalkingCache()), (7, shared), (0, elsewhere))
     paths = [sample(world, start, goal, seed=seed, cache=cache).value.waypoints for seed, cache in calls]
     assert len(paths[0]) > 2  # not the straight walk
     assert all(p == paths[0] for p in paths)
