@@ -386,6 +386,27 @@ def footprint_kernel(footprint: tuple[float, float], spec: GridSpec, h: int, inf
     return _footprint_kernel(float(footprint[0]), float(footprint[1]), spec, h, inflate, union_over_bin)
 
 
+def floor_graph_edges(free2d: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The 8-connected graph of the free cells of a 2-D raster: ``(index, rows, cols, weights)``,
+    ``index`` (nx, ny) each free cell's node number (-1 where blocked), and each undirected edge
+    once, between neighbouring free cells, weighted by the distance of their centres (m)."""
+    wx, wy = free2d.shape
+    flat = -np.ones(wx * wy, dtype=np.int64)
+    cells = np.flatnonzero(free2d.ravel())
+    flat[cells] = np.arange(cells.size)
+    index = flat.reshape(wx, wy)
+    rows, cols, weights = [], [], []
+    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        j0, j1 = max(0, -dj), wy - max(0, dj)
+        a = index[0:wx - di, j0:j1]
+        b = index[di:wx, j0 + dj:j1 + dj]
+        ok = (a >= 0) & (b >= 0)
+        rows.append(a[ok])
+        cols.append(b[ok])
+        weights.append(np.full(int(ok.sum()), resolution * math.hypot(di, dj)))
+    return index, np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+
+
 def window_around(spec: GridSpec, x: float, y: float, half_size: float) -> tuple[int, int, int, int]:
     """The cell range ``(i0, i1, j0, j1)`` of ``spec`` (clamped to it) of the square window of
     half side ``half_size`` (m) centred on ``(x, y)``."""

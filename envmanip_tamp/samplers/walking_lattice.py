@@ -44,7 +44,13 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from envmanip_tamp.samplers.cspace_grid import ClearanceField, ConfigurationGrid, GridSpec, window_around
+from envmanip_tamp.samplers.cspace_grid import (
+    ClearanceField,
+    ConfigurationGrid,
+    GridSpec,
+    floor_graph_edges,
+    window_around,
+)
 from envmanip_tamp.samplers.walking_lattice_grid import IncrementalGrid, Window
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
@@ -159,19 +165,9 @@ def _geodesic(free2d: np.ndarray, sources: dict[tuple[int, int], float], resolut
     """(wx, wy) 8-connected geodesic distances (m) on the cells of ``free2d`` from ``sources``
     (cell -> starting cost); inf where unreachable."""
     wx, wy = free2d.shape
-    index = -np.ones(wx * wy, dtype=np.int64)
-    cells = np.flatnonzero(free2d.ravel())
-    index[cells] = np.arange(cells.size)
-    grid_index = index.reshape(wx, wy)
-    rows, cols, weights = [], [], []
-    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
-        j0, j1 = max(0, -dj), wy - max(0, dj)
-        a = grid_index[0:wx - di, j0:j1]
-        b = grid_index[di:wx, j0 + dj:j1 + dj]
-        ok = (a >= 0) & (b >= 0)
-        rows.append(a[ok])
-        cols.append(b[ok])
-        weights.append(np.full(int(ok.sum()), resolution * math.hypot(di, dj)))
+    grid_index, r0, c0, w0 = floor_graph_edges(free2d, resolution)
+    cells = np.flatnonzero(grid_index.ravel() >= 0)
+    rows, cols, weights = [r0], [c0], [w0]
     n = cells.size + 1  # one extra node: the super-source joined to every source by its cost
     src_rows = [n - 1] * len(sources)
     src_cols = [int(grid_index[c]) for c in sources]

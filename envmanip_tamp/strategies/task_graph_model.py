@@ -59,6 +59,7 @@ from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.samplers.base import stop_if_past
 from envmanip_tamp.samplers.cspace_grid import (
     ConfigurationGrid,
+    floor_graph_edges,
     GridSpec,
     build_grid,
     rasterise,
@@ -291,21 +292,9 @@ def _walking_distances(
     free = np.flatnonzero(~blocked.ravel())
     if free.size == 0:
         return euclid
-    index = -np.ones(nx_ * ny_, dtype=np.int64)
-    index[free] = np.arange(free.size)
-    rows, cols, weights = [], [], []
-    grid_index = index.reshape(nx_, ny_)
-    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
-        j0, j1 = max(0, -dj), ny_ - max(0, dj)
-        a = grid_index[0:nx_ - di, j0:j1]
-        b = grid_index[di:nx_, j0 + dj:j1 + dj]
-        ok = (a >= 0) & (b >= 0)
-        rows.append(a[ok])
-        cols.append(b[ok])
-        weights.append(np.full(int(ok.sum()), DISTANCE_RESOLUTION * math.hypot(di, dj)))
+    _, rows, cols, weights = floor_graph_edges(~blocked, DISTANCE_RESOLUTION)
     n = free.size
-    ends = (np.concatenate(rows), np.concatenate(cols))
-    adjacency = coo_matrix((np.concatenate(weights), ends), shape=(n, n)).tocsr()
+    adjacency = coo_matrix((weights, (rows, cols)), shape=(n, n)).tocsr()
     xs, ys = spec.cell_centres()
     fx, fy = xs[free // ny_], ys[free % ny_]
     from scipy.spatial import cKDTree
