@@ -671,9 +671,9 @@ def _sample_walking_path(world: WalkingWorld, start: Pose2D, goal: Goal, *, rng:
 
     proof = cached
     if planner == LATTICE:
-        # the conservative lattice; if it holds no path on the whole floor, the complete check says
-        # whether any walk can exist; if it does not rule one out, the lattice with the passages
-        # the conservative grid closes checked exactly; then RRT-Connect
+        # the conservative lattice; if it holds no path on the whole floor (and the inscribed disc
+        # can pass), the lattice with the passages the conservative grid closes checked exactly;
+        # then the complete check, which may prove that no walk exists; then RRT-Connect
         for exact in (False, True):
             found = _lattice_walk(world, start, goals, validity, cache, budget, ignore, exact, deadline)
             if found.path is not None:
@@ -688,7 +688,10 @@ def _sample_walking_path(world: WalkingWorld, start: Pose2D, goal: Goal, *, rng:
                 return failed(Failure.PROVEN_NO_PATH,
                               f"no walking path exists: the disc inscribed in the robot's footprint "
                               f"(radius {min(world.footprint) / 2.0:g} m) cannot get from the start to the goal")
-            if prove and proof is None:
+            if prove and exact and proof is None:
+                # the complete check only once the exact lattice found nothing either: the usual
+                # reason the conservative grid has no path is a stance it shuts in, which the
+                # exact lattice walks out of at less than the check's cost
                 proof = prove_now()
                 if proof.no_path:
                     return failed(Failure.PROVEN_NO_PATH, proof.detail)

@@ -237,14 +237,17 @@ def walls(models):
     return generated, load_document(generated.document, models.domain)
 
 
-def test_every_door_table_can_be_grasped_from_the_robots_side_and_pushed_clear_of_its_door(walls):
+def test_a_door_table_of_either_size_is_grasped_from_the_robots_side_and_pushed_clear_of_its_door(walls):
     generated, scene = walls
-    checks = grasp_checks(scene, generated)
+    by_size = {scene.movable_named(name).type.shape.size: name for name in sorted(generated.blockers)}
+    assert set(by_size) == {(1.2, 0.6, 0.72), (0.5, 1.1, 0.72)}
+    tables = {name: generated.blockers[name] for name in by_size.values()}  # one of each size (fewer IK calls)
+    checks = grasp_checks(scene, replace(generated, blockers=tables))
     assert all(c.passed for c in checks), [str(c) for c in checks if not c.passed]
     assert [c.name for c in checks] == [
-        text for name, door in sorted(generated.blockers.items())
+        text for name, door in sorted(tables.items())
         for text in (f"{name} can be grasped", f"{name} can be pushed clear of {door.name}")]
-    assert all("from room 0" in c.detail or "from room 1" in c.detail for c in checks[::2])
+    assert all(f"from room {generated.approach[name]}" in c.detail for name, c in zip(sorted(tables), checks[::2]))
 
 
 @pytest.mark.parametrize("move", [(-0.45, 0.0), (0.0, 0.9)], ids=["pulled-off-the-wall", "slid-along-the-wall"])
