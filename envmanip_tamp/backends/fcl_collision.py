@@ -113,7 +113,11 @@ class FclCollisionWorld:
         self.scene = scene
         self.tolerance = float(tolerance)
         self._collide_request = fcl.CollisionRequest()
-        self._distance_request = fcl.DistanceRequest(enable_signed_distance=True)
+        # unsigned: FCL's signed distance runs libccd's EPA on overlapping shapes, which can throw a
+        # C++ exception that aborts the whole process (seen on a cylinder touching a box); the
+        # unsigned query reports any overlap as -1 instead of a depth
+        self._distance_request = fcl.DistanceRequest(enable_signed_distance=False)
+        self._signed_request = fcl.DistanceRequest(enable_signed_distance=True)
         self._names: dict[int, str] = {}  # id(geometry) -> object name, both layers
         self._flat: dict[str, fcl.CollisionObject] = {}
         self._solid: dict[str, list[fcl.CollisionObject]] = {}
@@ -320,8 +324,8 @@ class FclCollisionWorld:
         manager.collide(probe, None, callback)
         return hits
 
-    def _clearance(self, probe: fcl.CollisionObject, skip: Collection[str]) -> float:
-        names, request = self._names, self._distance_request
+    def _clearance(self, probe: fcl.CollisionObject, skip: Collection[str], signed: bool = False) -> float:
+        names, request = self._names, (self._signed_request if signed else self._distance_request)
         best = [math.inf]
 
         def callback(o1: fcl.CollisionObject, o2: fcl.CollisionObject, _: object) -> tuple[bool, float]:
@@ -347,11 +351,14 @@ class FclCollisionWorld:
         self._robot_probe.setTransform(_floor_transform(pose))
         return bool(self._hits(self._flat_manager, self._robot_probe, ignore, first=True))
 
-    def footprint_clearance(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> float:
+    def footprint_clearance(self, pose: Pose2D, *, ignore: Collection[str] = (), signed: bool = False) -> float:
         """Distance (m) from the robot's walking footprint at ``pose`` to the nearest footprint
-        or bound; negative (a penetration depth) or 0 when they overlap."""
+        or bound; negative (-1: no depth is computed) or 0 when they overlap. ``signed``: the
+        penetration depth instead of -1, by FCL's signed distance, whose libccd EPA can abort
+        the process on some touching cylinder-box pairs (the planner never asks for it; the
+        engine comparison tests do)."""
         self._robot_probe_exact.setTransform(_floor_transform(pose))
-        return self._clearance(self._robot_probe_exact, ignore)
+        return self._clearance(self._robot_probe_exact, ignore, signed)
 
     def object_footprint_collisions(self, name: str, pose: Pose2D, *,
                                     ignore: Collection[str] = ()) -> list[str]:
@@ -370,13 +377,15 @@ class FclCollisionWorld:
         probe.setTransform(_floor_transform(pose))
         return bool(self._hits(self._flat_manager, probe, {*ignore, name}, first=True))
 
-    def object_footprint_clearance(self, name: str, pose: Pose2D, *, ignore: Collection[str] = ()) -> float:
+    def object_footprint_clearance(self, name: str, pose: Pose2D, *, ignore: Collection[str] = (),
+                                   signed: bool = False) -> float:
         """Distance (m) from the footprint of movable ``name`` at ``pose`` to the nearest other
-        footprint or bound; negative or 0 when overlapping."""
+        footprint or bound; negative (-1) or 0 when overlapping (``signed``: see
+        `footprint_clearance`)."""
         self._movable(name)
         probe = self._object_probes_exact[name]
         probe.setTransform(_floor_transform(pose))
-        return self._clearance(probe, {*ignore, name})
+        return self._clearance(probe, {*ignore, name}, signed)
 
     # --- 3-D queries ------------------------------------------------------------------------
 
@@ -442,10 +451,11 @@ class FclCollisionWorld:
 
     def robot_object_distance(self, q: np.ndarray, name: str) -> float:
         """Smallest distance (m) between the robot at ``q`` and the object ``name`` (fixed or
-        movable, exact shapes); negative (the deepest penetration found) when they overlap."""
+        movable, exact shapes); negative (the deepest penetration found) when they overlap.
+        FCL's signed distance: see `footprint_clearance` (the planner never asks for it)."""
         if name not in self._solid:
             raise KeyError(f"no object {name!r} in scene {self.scene.name!r}")
-        request = self._distance_request
+        request = self._signed_request
         best = math.inf
         for obj, r, t in zip(self._robot_parts_exact, *self._part_transforms(q)):
             obj.setTransform(fcl.Transform(r, t))

@@ -172,3 +172,36 @@ def test_without_a_robot_only_floor_queries_work(clutter_scene):
     assert not world.footprint_collides(clutter_scene.start)
     with pytest.raises(ValueError):
         world.robot_collisions(np.zeros(37))
+
+
+ABORTING_PAIR = textwrap.dedent("""
+    import math, sys
+    import numpy as np
+    import fcl
+    # the trash box and robot footprint poses on which FCL's signed distance (libccd EPA) threw a
+    # C++ exception that aborted the planner (corpus scene rooms_023)
+    def transform(yaw, x, y):
+        c, s = math.cos(yaw), math.sin(yaw)
+        return fcl.Transform(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([x, y, 0.5]))
+    cylinder = fcl.CollisionObject(fcl.Cylinder(0.17, 1.0), transform(-math.pi / 6, 12.0, 4.3810127018922191411))
+    robot = fcl.CollisionObject(fcl.Box(0.36, 0.62, 1.0),
+                                transform(-0.3490658503988659, 11.671107582724934204, 4.5007197520562032267))
+    print(fcl.distance(cylinder, robot, fcl.DistanceRequest(enable_signed_distance=False), fcl.DistanceResult()))
+""")
+
+
+def test_the_planners_footprint_distance_query_survives_the_pair_that_aborted_fcl(tmp_path):
+    import subprocess
+    import sys
+
+    script = tmp_path / "pair.py"
+    script.write_text(ABORTING_PAIR)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-500:]
+    assert float(done.stdout.strip().splitlines()[-1]) < 0.0  # they overlap: reported, not a crash
+
+
+def test_footprint_clearance_is_unsigned_by_default(world, clutter_scene):
+    chair = clutter_scene.movable_named("chair_1")
+    assert world.footprint_clearance(chair.pose) == -1.0  # overlapping: no depth computed
+    assert world.footprint_clearance(chair.pose, signed=True) < 0.0

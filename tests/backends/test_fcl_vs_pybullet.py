@@ -105,7 +105,7 @@ def test_robot_footprints_agree(worlds, clutter_scene):
                         fcl_world.set_object_pose(obj.name, pose)
                         bullet.set_object_pose(obj.name, pose)
                 pose = random_pose(rng, clutter_scene, truth)
-                distances = {name: fcl_world.footprint_clearance(pose, ignore=alone(name, names))
+                distances = {name: fcl_world.footprint_clearance(pose, ignore=alone(name, names), signed=True)
                              for name in [*names, BOUNDS]}
                 answers = {"fcl": set(fcl_world.footprint_collisions(pose)),
                            "pybullet": set(bullet.footprint_collisions(pose)),
@@ -132,7 +132,8 @@ def test_object_footprints_agree(worlds, clutter_scene):
         moved = str(rng.choice(movables))
         pose = random_pose(rng, clutter_scene, truth)
         others = [n for n in names if n != moved]
-        distances = {name: fcl_world.object_footprint_clearance(moved, pose, ignore=alone(name, others))
+        distances = {name: fcl_world.object_footprint_clearance(moved, pose, ignore=alone(name, others),
+                                                              signed=True)
                      for name in [*others, BOUNDS]}
         answers = {"fcl": set(fcl_world.object_footprint_collisions(moved, pose)),
                    "pybullet": set(bullet.object_collisions(moved, pose)),
