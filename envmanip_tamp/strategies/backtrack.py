@@ -188,10 +188,13 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
     for round_ in range(MAX_ROUNDS):
         if past(deadline):
             return StrategyResult("timeout", f"{TIME_LIMIT} after {round_} skeleton(s), level {level}", None)
-        layer = optimistic_layer(k, level)
+        layer = optimistic_layer(k, level, deadline)
         problem = Problem(domain, {**k.types, **layer.objects}, frozenset(k.init | k.facts | layer.facts),
                           {**k.numeric, **layer.numeric}, m.Atom("robot-at", (GOAL,)), source="<backtrack>")
-        result = plan_search(problem, criterion, heuristic="hmax", max_expansions=MAX_EXPANSIONS)
+        result = plan_search(problem, criterion, heuristic="hmax", max_expansions=MAX_EXPANSIONS, deadline=deadline)
+        if past(deadline):
+            return StrategyResult("timeout", f"{TIME_LIMIT} while searching for a skeleton (round {round_}, "
+                                             f"level {level})", None)
         if result.plan is None:
             if level >= MAX_LEVEL:  # sampling gave up: not a proof that no plan exists
                 why = (f"gave up: no skeleton binds within {MAX_LEVEL} sampler calls per instance "

@@ -7,6 +7,7 @@ import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+from envmanip_tamp.samplers.base import stop_if_past
 from envmanip_tamp.strategies.knowledge import GRASP_GROUPED, PREFIX, Instance, Knowledge, assign_role
 from envmanip_tamp.strategies.streams import (
     STREAMS,
@@ -35,9 +36,10 @@ class Layer:
     made: dict[tuple, list[str]] = field(default_factory=dict)
 
 
-def optimistic_layer(k: Knowledge, level: int) -> Layer:
+def optimistic_layer(k: Knowledge, level: int, deadline: float | None = None) -> Layer:
     """Optimistic outputs of every sampler instance still offered at ``level``, up to
-    `MAX_DEPTH` sampler calls deep."""
+    `MAX_DEPTH` sampler calls deep. ``deadline`` (``time.perf_counter()``) is checked between
+    samplers (`envmanip_tamp.samplers.base.TimeLimitReached`)."""
     layer = Layer()
     depth: dict[str, int] = {}
     counter = itertools.count(1)
@@ -54,6 +56,7 @@ def optimistic_layer(k: Knowledge, level: int) -> Layer:
         for decl in k.domain.samplers:
             if decl.kind != "sampler" or decl.name not in STREAMS:
                 continue
+            stop_if_past(deadline, "making the optimistic sampler outputs")
             pairs = (sources, targets) if decl.name in k.roles.connectors else None
             for inputs in _input_bindings(k.domain, decl, types, facts, depth, d - 1, owner, pairs,
                                           k.initial_pose, made_by):

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import time
 from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol
@@ -141,8 +142,8 @@ class _Found:
 
 
 def _astar(task: SearchTask, cost: Callable[[Any], CostVector], heuristic: Heuristic | None,
-           start: Any, g0: CostVector, banned: frozenset, banned_first: frozenset, budget: int
-           ) -> tuple[_Found | None, int, Status | Literal["dead-end"]]:
+           start: Any, g0: CostVector, banned: frozenset, banned_first: frozenset, budget: int,
+           deadline: float | None = None) -> tuple[_Found | None, int, Status | Literal["dead-end"]]:
     """Best path from ``start`` (reached at cost ``g0``) to a goal, avoiding ``banned`` states
     and, as first step, the actions in ``banned_first``.
 
@@ -183,6 +184,8 @@ def _astar(task: SearchTask, cost: Callable[[Any], CostVector], heuristic: Heuri
             return _Found(tuple(reversed(steps)), g), expanded, "solved"
         if expanded >= budget:
             return None, expanded, "limit"
+        if deadline is not None and expanded % 64 == 0 and time.perf_counter() >= deadline:
+            return None, expanded, "limit"
         expanded += 1
         for action, nxt in task.successors(state):
             if key == start_key and action in banned_first:
@@ -211,7 +214,7 @@ def _astar(task: SearchTask, cost: Callable[[Any], CostVector], heuristic: Heuri
 
 def plan_search(problem: Problem | SearchTask, cost: Callable[[Any], CostVector], *,
                 heuristic: str | Heuristic | None = "hmax", weight: float = 1.0,
-                max_expansions: int = DEFAULT_MAX_EXPANSIONS) -> SearchResult:
+                max_expansions: int = DEFAULT_MAX_EXPANSIONS, deadline: float | None = None) -> SearchResult:
     """A cheapest plan of ``problem`` (a :class:`Problem` or any :class:`SearchTask`).
 
     ``heuristic`` is a name of :data:`~envmanip_tamp.symbolic.relaxed.HEURISTICS` (built for
@@ -219,7 +222,8 @@ def plan_search(problem: Problem | SearchTask, cost: Callable[[Any], CostVector]
     None`` (``None``: dead end) or ``None`` (uniform-cost search). ``weight`` > 1 makes it
     weighted A* (``f = g + weight * h``): faster, and with an admissible heuristic the plan
     costs at most ``weight`` times the optimum (lexicographically). ``max_expansions`` bounds
-    the number of states expanded.
+    the number of states expanded; ``deadline`` (a ``time.perf_counter()`` value) stops the
+    search as the bound does (status ``limit``).
     """
     if weight < 1.0:
         raise ValueError(f"weight {weight} must be at least 1")
@@ -233,7 +237,7 @@ def plan_search(problem: Problem | SearchTask, cost: Callable[[Any], CostVector]
             return None if value is None else tuple(weight * x for x in value)
 
     found, expanded, status = _astar(task, cost, heuristic, task.initial_state, (),
-                                     frozenset(), frozenset(), max_expansions)
+                                     frozenset(), frozenset(), max_expansions, deadline)
     if found is None:
         return SearchResult(None, (), expanded, "limit" if status == "limit" else "unreachable",
                             _reason(status, expanded))
