@@ -5,44 +5,48 @@ centred on its floor pose; it walks holonomically: forwards, sideways (so it pas
 narrower than its width) and turning on the spot. `sample_walking_path`:
 
 1. checks the start and the goal poses, then the straight walk to the goal;
-2. plans with OMPL (`envmanip_tamp.backends.ompl_planning`, RRT-Connect by default) and
-   shortcuts the path: first on the clearance field alone (no collision queries; paths that
-   keep a few cm of clearance), then with collision queries near obstacles, restarting the
-   planner on a fresh tree with a doubled check budget after each failed run;
-3. certifies the result (`WalkingValidity.motion_certified`: from each checked pose the
+2. with the default planner, `LATTICE`, searches the configuration lattice
+   (`envmanip_tamp.samplers.walking_lattice`: the conservative grid of the walking space,
+   shortest paths by weighted A*), complete at the grid's resolution; if the conservative
+   grid holds no path and the inscribed disc can pass at all (`disk_reachability`), the
+   lattice again with the passages the grid closes checked exactly; then the complete check
+   (`envmanip_tamp.samplers.walking_proof.path_exists_proof`), which may prove that no path
+   exists (``PROVEN_NO_PATH``); then RRT-Connect;
+3. with an OMPL planner (or after the lattice), plans with OMPL
+   (`envmanip_tamp.backends.ompl_planning`) and shortcuts the path: first on the clearance
+   field alone, then with collision queries near obstacles, restarting the planner on a fresh
+   tree with a doubled check budget after each failed run;
+4. certifies the result (`WalkingValidity.motion_certified`: from each checked pose the
    next is as far as that pose's clearance allows, so no footprint point can touch an
-   obstacle in between); a path that fails is never returned; a certified path is pulled
-   taut (`pulled_taut`: waypoints a certified straight move can skip are left out);
-4. on failure, runs the complete check (`path_exists_proof`, the optimistic configuration
-   grid of `envmanip_tamp.samplers.cspace_grid`) to tell a proof that no path exists
-   (``PROVEN_NO_PATH``) from a planner that ran out of budget (``NO_PATH``).
+   obstacle in between); a path that fails is never returned; a certified path is smoothed
+   (`smoothed`, `pulled_taut`: waypoints a certified straight move can skip are left out).
 
-The world is a small `WalkingWorld` protocol: `FclWalkingWorld` adapts the FCL backend,
-`FootprintWalkingWorld` is an exact pure-Python world for tests. Validity checks go through
-`WalkingValidity`, which decides most of them from a cached clearance field and asks the
-world only about poses close to obstacles.
+Goals and paths are values of `envmanip_tamp.samplers.walks`; the world is a small
+`WalkingWorld` protocol: `FclWalkingWorld` adapts the FCL backend, `FootprintWalkingWorld` is
+an exact pure-Python world for tests. Validity checks go through `WalkingValidity`, which
+decides most of them from a cached clearance field and asks the world only about poses close
+to obstacles.
 
-Determinism: goal poses in a region are drawn from the caller's ``rng``; OMPL draws from its
-process-wide seed (`envmanip_tamp.backends.ompl_planning.seed_ompl`; OMPL 2 cannot be
-re-seeded per call), so the same seed and the same sequence of calls give the same paths.
-Planner runs stop after a number of validity checks, not after a time, so they are
-reproducible; only the wall-clock limit (``budget.time_s``, a safety net) can make a run
-differ from another, when it cuts planning short.
+Determinism: the lattice draws nothing at random. Goal poses in a region are drawn from the
+caller's ``rng``; OMPL draws from its process-wide seed
+(`envmanip_tamp.backends.ompl_planning.seed_ompl`; OMPL 2 cannot be re-seeded per call), so
+the same seed and the same sequence of calls give the same paths. Searches stop after counts
+(expansions, validity checks), not after a time, so they are reproducible; only the
+wall-clock limit (``budget.time_s``, a safety net, and the run's deadline) can cut one short.
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import time
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from envmanip_tamp.backends.ompl_planning import SE2_PLANNERS, plan_se2
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome, TimeLimitReached
-from envmanip_tamp.samplers.cspace_grid import ConfigurationGrid, GridSpec, build_grid, window_around
+from envmanip_tamp.samplers.cspace_grid import GridSpec
 from envmanip_tamp.samplers.walking_lattice import (
     EXACT_EXPANSIONS,
     LATTICE_HEADINGS,
@@ -51,6 +55,15 @@ from envmanip_tamp.samplers.walking_lattice import (
     merge_runs,
 )
 from envmanip_tamp.samplers.walking_lattice_grid import IncrementalGrid
+from envmanip_tamp.samplers.walking_proof import (
+    PROOF_END_RADIUS,
+    PROOF_HEADINGS,
+    PROOF_RESOLUTION,
+    PathProof,
+    _as_region,
+    _cached_proof,
+    path_exists_proof,
+)
 from envmanip_tamp.samplers.walking_world import (
     CHECK_STEP,
     FclWalkingWorld,
@@ -60,32 +73,16 @@ from envmanip_tamp.samplers.walking_world import (
     WalkingWorld,
     disk_reachability,
 )
+from envmanip_tamp.samplers.walks import Goal, GoalRegion, WalkingPath, check_path, densify
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
 __all__ = [
     "CHECK_STEP", "FclWalkingWorld", "FootprintWalkingWorld", "GoalRegion", "PathProof", "WalkingCache",
     "WalkingPath", "WalkingValidity", "WalkingWorld", "check_path", "densify", "path_exists_proof",
-    "pulled_taut", "sample_walking_path",
+    "pulled_taut", "sample_walking_path", "PROOF_END_RADIUS", "PROOF_HEADINGS", "PROOF_RESOLUTION", "Goal",
 ]
 
 log = logging.getLogger(__name__)
-
-PROOF_RESOLUTION = 0.02
-"""Cell size (m) of the complete check's grid."""
-PROOF_HEADINGS = 64
-"""Heading bins of the complete check's grid."""
-PROOF_END_RADIUS = 0.10
-"""Around the start and the goal region (m), the complete check asks for no clearance."""
-PROOF_WINDOWS = (4.0, 10.0)
-"""Half sides (m) of the square floor windows around the start, then the goal, on which the
-complete check is tried before the whole floor (see `path_exists_proof`)."""
-PROOF_WINDOW_SHARE = 0.5
-"""A window covering more than this share of the floor's cells is skipped for the whole floor."""
-WITNESS_RESOLUTION = 0.04
-"""Cell size (m) of the coarse conservative grid whose start-goal connection shows, before
-the whole floor is labelled, that the complete check cannot rule a path out."""
-WITNESS_HEADINGS = 32
-"""Heading bins of that grid."""
 FIRST_ATTEMPT_CHECKS = 2000
 """Validity checks (pose or motion checks) of the first planner run with collision queries;
 each further run, on a fresh tree, gets twice as many as the one before (restarts cut the
@@ -104,384 +101,6 @@ WALKING_BUDGET = Budget(attempts=8, time_s=1.0)
 GOAL_CANDIDATES = 12
 """Goal poses sampled in a goal region and handed to the planner."""
 
-
-# --- goals and paths ----------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class GoalRegion:
-    """Where a walk may end: within ``position_tolerance`` (m) of ``(x, y)`` and, unless
-    ``yaw`` is None (any heading), within ``heading_tolerance`` (rad) of ``yaw``."""
-
-    x: float
-    y: float
-    position_tolerance: float = 0.05
-    yaw: float | None = None
-    heading_tolerance: float = 0.10
-
-    @classmethod
-    def around(cls, pose: Pose2D, position_tolerance: float = 0.05,
-               heading_tolerance: float | None = 0.10) -> "GoalRegion":
-        """Around a pose; ``heading_tolerance=None`` leaves the heading free."""
-        if heading_tolerance is None:
-            return cls(pose.x, pose.y, position_tolerance, None)
-        return cls(pose.x, pose.y, position_tolerance, pose.yaw, heading_tolerance)
-
-    @classmethod
-    def of_goal(cls, goal) -> "GoalRegion":
-        """The region of a scene's `envmanip_tamp.world.scene.Goal`."""
-        return cls(goal.x, goal.y, goal.position_tolerance, goal.yaw, goal.heading_tolerance)
-
-    def contains(self, pose: Pose2D, slack: float = 1e-9) -> bool:
-        if math.hypot(pose.x - self.x, pose.y - self.y) > self.position_tolerance + slack:
-            return False
-        return self.yaw is None or abs(wrap_angle(pose.yaw - self.yaw)) <= self.heading_tolerance + slack
-
-    def candidates(self, rng: np.random.Generator, count: int, prefer_yaw: float = 0.0) -> list[Pose2D]:
-        """``count`` poses in the region: its centre first (at ``yaw``, or at ``prefer_yaw``
-        and turned by quarter turns when the heading is free), then uniform samples."""
-        if self.yaw is not None:
-            poses = [Pose2D(self.x, self.y, wrap_angle(self.yaw))]
-        else:
-            poses = [Pose2D(self.x, self.y, wrap_angle(prefer_yaw + k * math.pi / 2)) for k in range(4)]
-        while len(poses) < count:
-            r = self.position_tolerance * math.sqrt(rng.random())
-            a = 2.0 * math.pi * rng.random()
-            if self.yaw is None:
-                yaw = 2.0 * math.pi * rng.random()
-            else:
-                yaw = self.yaw + self.heading_tolerance * (2.0 * rng.random() - 1.0)
-            poses.append(Pose2D(self.x + r * math.cos(a), self.y + r * math.sin(a), wrap_angle(yaw)))
-        return poses[:count]
-
-
-Goal = Pose2D | GoalRegion
-
-
-@dataclass(frozen=True, slots=True)
-class WalkingPath:
-    """A walking path: ``waypoints`` ``(x, y, yaw)`` (m, m, rad) joined by straight moves
-    (the heading turning the short way), ``length_m`` its arc length on the floor (m) and
-    ``turning_rad`` the total turning (rad)."""
-
-    waypoints: tuple[tuple[float, float, float], ...]
-    length_m: float
-    turning_rad: float = 0.0
-
-    @classmethod
-    def from_array(cls, array: np.ndarray) -> "WalkingPath":
-        a = np.asarray(array, dtype=float).reshape(-1, 3)
-        steps = np.diff(a, axis=0)
-        length = float(np.hypot(steps[:, 0], steps[:, 1]).sum()) if len(a) > 1 else 0.0
-        turning = float(np.abs(_wrap(steps[:, 2])).sum()) if len(a) > 1 else 0.0
-        waypoints = tuple((float(x), float(y), wrap_angle(float(t))) for x, y, t in a)
-        return cls(waypoints, length, turning)
-
-    def as_array(self) -> np.ndarray:
-        return np.array(self.waypoints, dtype=float).reshape(-1, 3)
-
-    @property
-    def start(self) -> Pose2D:
-        return Pose2D(*self.waypoints[0])
-
-    @property
-    def end(self) -> Pose2D:
-        return Pose2D(*self.waypoints[-1])
-
-    def weighted_length(self, heading_weight_m: float) -> float:
-        """Length (m) counting each radian of turning as ``heading_weight_m`` metres."""
-        return self.length_m + heading_weight_m * self.turning_rad
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def densify(path: WalkingPath | np.ndarray, step_m: float = CHECK_STEP, radius_m: float = 0.36) -> np.ndarray:
-    """The (N, 3) poses of ``path`` so close that no point within ``radius_m`` (m) of the
-    robot's centre moves more than ``step_m`` (m) from one to the next: each straight move
-    is split in ``ceil((|dxy| + radius_m |dyaw|) / step_m)`` equal steps, the heading turning
-    the short way. The waypoints are among the poses; yaw is wrapped into [-pi, pi)."""
-    a = path.as_array() if isinstance(path, WalkingPath) else np.asarray(path, dtype=float).reshape(-1, 3)
-    if len(a) < 2:
-        return a.copy()
-    pieces = [a[:1]]
-    for p, q in zip(a[:-1], a[1:]):
-        dyaw = float(_wrap(np.array(q[2] - p[2])))
-        d = math.hypot(q[0] - p[0], q[1] - p[1]) + radius_m * abs(dyaw)
-        n = max(1, math.ceil(d / step_m - 1e-9))
-        t = np.arange(1, n + 1)[:, None] / n
-        seg = p + t * np.array([q[0] - p[0], q[1] - p[1], dyaw])
-        pieces.append(seg)
-    out = np.concatenate(pieces)
-    out[:, 2] = _wrap(out[:, 2])
-    return out
-
-
-def check_path(path: WalkingPath | np.ndarray, is_valid: Callable[[float, float, float], bool],
-               step_m: float = CHECK_STEP, radius_m: float = 0.36) -> int | None:
-    """Dense validation: the index into ``densify(path, step_m, radius_m)`` of the first pose
-    where ``is_valid(x, y, yaw)`` is False, or None if every pose is valid."""
-    for i, (x, y, yaw) in enumerate(densify(path, step_m, radius_m)):
-        if not is_valid(float(x), float(y), float(yaw)):
-            return i
-    return None
-
-
-# --- the complete check -------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class PathProof:
-    """The verdict of the complete check.
-
-    ``no_path`` True is a proof: no walking path from the start to the goal region keeps a
-    clearance of at least ``clearance_m`` (m) from every obstacle and the bounds at the poses
-    farther than ``end_radius_m`` (m) from the start and the goal region (near its ends a
-    path may come as close as it likes). It follows from the optimistic configuration grid
-    (``resolution_m`` cells, ``headings`` bins): the cells within ``end_radius_m`` of the
-    start and those of the goal region fall in different free components. ``no_path`` False
-    says only that the grid does not rule a path out. ``detail`` says which in words.
-    """
-
-    no_path: bool
-    clearance_m: float
-    resolution_m: float
-    headings: int
-    end_radius_m: float
-    detail: str
-    time_s: float = 0.0
-
-
-def _as_region(goal: Goal) -> GoalRegion:
-    if isinstance(goal, GoalRegion):
-        return goal
-    return GoalRegion(goal.x, goal.y, 0.0, goal.yaw, 0.0)
-
-
-def _proof_spec(world: WalkingWorld, resolution: float, headings: int) -> GridSpec:
-    lower, upper = world.bounds
-    return GridSpec(resolution, headings, tuple(lower), tuple(upper))
-
-
-def path_exists_proof(
-    world: WalkingWorld,
-    start: Pose2D,
-    goal: Goal,
-    *,
-    ignore: Collection[str] = (),
-    resolution: float = PROOF_RESOLUTION,
-    headings: int = PROOF_HEADINGS,
-    end_radius_m: float = PROOF_END_RADIUS,
-    cache: WalkingCache | None = None,
-    deadline: float | None = None,
-) -> PathProof:
-    """The complete check at a stated resolution: can a walking path from ``start`` to
-    ``goal`` exist with ``ignore`` absent? See `PathProof` for what a proof states.
-
-    The optimistic grid is built and labelled on windows of the floor first (`PROOF_WINDOWS`
-    around the start, then around the goal; `build_grid` with ``window``: the same free cells
-    as the whole floor's grid there), and on the whole floor only if no window decides. A
-    window decides exactly what the whole floor would: start and goal connected inside it
-    are connected; free components near one end that touch none of the window's open edges
-    (`ConfigurationGrid.border_labels`) are whole components, which reach the other end
-    only if they do so inside the window. A start shut in a room costs a grid of about the
-    room, whatever the floor.
-
-    Cost: at most building the optimistic grid of the floor and labelling its components,
-    about 0.4 s for a 10 m x 8 m floor at the default 2 cm and 64 bins (cached in ``cache`` by
-    obstacle geometry and window); cheap when the grid is cached.
-
-    Raises:
-        TimeLimitReached: ``deadline`` (a ``time.perf_counter()`` value) passed while a
-            grid was built, or before its components were labelled.
-    """
-    t0 = time.perf_counter()
-    region = _as_region(goal)
-    spec = _proof_spec(world, resolution, headings)
-    obstacles = world.obstacle_footprints(ignore=frozenset(ignore))
-    footprint = tuple(world.footprint)
-    close = _too_close(spec, footprint, start, region, end_radius_m, t0)
-    if close is not None:
-        return close
-    nx, ny = spec.shape
-    windows: list[tuple[int, int, int, int]] = []
-    for half_side in PROOF_WINDOWS:
-        for x, y in ((start.x, start.y), (region.x, region.y)):
-            w = window_around(spec, x, y, half_side)
-            if (w[1] - w[0]) * (w[3] - w[2]) <= PROOF_WINDOW_SHARE * nx * ny and w not in windows:
-                windows.append(w)
-    for window in windows:
-        grid = (cache.grid(obstacles, spec, footprint, "optimistic", deadline=deadline, window=window)
-                if cache is not None
-                else build_grid(obstacles, spec, footprint, mode="optimistic", deadline=deadline, window=window))
-        grid.label(deadline)
-        verdict = _verdict(grid, start, region, end_radius_m, t0, spec)
-        if verdict is not None:
-            return verdict
-    near_ends = [window_around(spec, x, y, PROOF_WINDOWS[0]) if PROOF_WINDOWS else None
-                 for x, y in ((start.x, start.y), (region.x, region.y))]
-    ends = [(cache.cached_grid(obstacles, spec, footprint, "optimistic", window=w)
-             if cache is not None and w in windows else None) for w in near_ends]
-    witness = _witness(obstacles, spec, footprint, start, region, end_radius_m, cache, deadline, ends)
-    if witness is not None:
-        return PathProof(False, _clearance_of(spec, footprint), spec.resolution, spec.headings, end_radius_m,
-                         f"a conservative grid at {witness.resolution:g} m x {witness.headings} headings joins "
-                         f"start and goal keeping {_clearance_of(spec, footprint):.3f} m, so the optimistic grid "
-                         f"(at {spec.resolution:g} m x {spec.headings} headings) connects them too",
-                         time.perf_counter() - t0)
-    grid = (cache.grid(obstacles, spec, footprint, "optimistic", deadline=deadline) if cache is not None
-            else build_grid(obstacles, spec, footprint, mode="optimistic", deadline=deadline))
-    grid.label(deadline)
-    return _verdict(grid, start, region, end_radius_m, t0, spec)
-
-
-def _witness(obstacles, spec: GridSpec, footprint: tuple[float, float], start: Pose2D, region: GoalRegion,
-             end_radius_m: float, cache: WalkingCache | None, deadline: float | None,
-             ends: Sequence[ConfigurationGrid | None] = (None, None)) -> GridSpec | None:
-    """The spec of a coarse conservative grid that joins start and goal, or None.
-
-    A conservative grid built to keep the optimistic grid's clearance (`_clearance_of`) gives,
-    between cell centres, real walks that keep that clearance; the optimistic grid is complete
-    for such walks, so the fine free cells along one are connected. A walk from a coarse cell
-    centre within ``end_radius_m`` of the start to one within the goal radius then joins a
-    seed cell of the complete check to a target cell: the check would find them connected.
-    Costs a grid of `WITNESS_RESOLUTION` cells (a ninth or less of the fine grid's work).
-
-    ``ends``: labelled optimistic grids of windows around the start and the goal (or None),
-    which let the walk begin and end farther from them: a coarse cell centre whose fine cell
-    lies, in such a window, in a component of the seed (target) cells, is joined to them
-    inside the window (a stance close to an object has no coarse free cell near it)."""
-    coarse = GridSpec(WITNESS_RESOLUTION, WITNESS_HEADINGS, spec.lower, spec.upper)
-    keep = _clearance_of(spec, footprint) + 1e-6
-    grid = (cache.grid(obstacles, coarse, footprint, "conservative", deadline=deadline, clearance=keep)
-            if cache is not None
-            else build_grid(obstacles, coarse, footprint, mode="conservative", deadline=deadline, clearance=keep))
-    grid.label(deadline)
-    xs, ys = coarse.cell_centres()
-
-    def centres_within(x: float, y: float, radius: float) -> np.ndarray:
-        return (xs[:, None] - x) ** 2 + (ys[None, :] - y) ** 2 <= radius ** 2
-
-    def joined(x: float, y: float, radius: float, fine: ConfigurationGrid | None) -> set[int]:
-        found = grid.labels_in(centres_within(x, y, radius))
-        if fine is None or fine.spec.headings % coarse.headings:
-            return found
-        components = fine.labels_in(fine.cells_near(x, y, radius))
-        if not components:
-            return found
-        # the coarse cells inside the window, and the fine cell holding each one's centre pose
-        # (the same floor point; the coarse bin's centre heading is a fine bin's)
-        wx, wy = fine.spec.shape
-        (fx0, fy0), res = fine.spec.lower, fine.spec.resolution
-        i0 = max(int((fx0 - coarse.lower[0]) / coarse.resolution), 0)
-        i1 = min(int((fx0 + wx * res - coarse.lower[0]) / coarse.resolution) + 1, len(xs))
-        j0 = max(int((fy0 - coarse.lower[1]) / coarse.resolution), 0)
-        j1 = min(int((fy0 + wy * res - coarse.lower[1]) / coarse.resolution) + 1, len(ys))
-        h, ix, iy = np.nonzero(grid.free[:, i0:i1, j0:j1])
-        ix, iy = ix + i0, iy + j0
-        fx = np.floor((xs[ix] - fx0) / res).astype(np.int64)
-        fy = np.floor((ys[iy] - fy0) / res).astype(np.int64)
-        inside = (fx >= 0) & (fx < wx) & (fy >= 0) & (fy < wy)
-        h, ix, iy, fx, fy = h[inside], ix[inside], iy[inside], fx[inside], fy[inside]
-        hit = np.isin(fine.labels_at(h * (fine.spec.headings // coarse.headings), fx, fy), list(components))
-        return found | {int(v) for v in np.unique(grid.labels_at(h[hit], ix[hit], iy[hit])) if v}
-
-    seeds = joined(start.x, start.y, end_radius_m, ends[0])
-    if not seeds:
-        return None
-    targets = joined(region.x, region.y, end_radius_m + region.position_tolerance, ends[1])
-    return coarse if seeds & targets else None
-
-
-def _clearance_of(spec: GridSpec, footprint: tuple[float, float]) -> float:
-    """The clearance (m) for which the optimistic grid of ``spec`` is complete (as `build_grid`)."""
-    return spec.resolution * math.sqrt(2.0) / 2.0 + math.hypot(*footprint) / 2.0 * spec.heading_step / 2.0
-
-
-def _too_close(spec: GridSpec, footprint: tuple[float, float], start: Pose2D, region: GoalRegion,
-               end_radius_m: float, t0: float) -> PathProof | None:
-    """The check's refusal when start and goal are too close for it to say anything."""
-    goal_radius = end_radius_m + region.position_tolerance
-    gap = math.hypot(region.x - start.x, region.y - start.y)
-    if gap > end_radius_m + goal_radius:
-        return None
-    return PathProof(False, _clearance_of(spec, footprint), spec.resolution, spec.headings, end_radius_m,
-                     f"start and goal are {gap:.3f} m apart, too close for the complete check "
-                     f"(it needs more than {end_radius_m + goal_radius:.3f} m)", time.perf_counter() - t0)
-
-
-def _covers(grid: ConfigurationGrid, floor: GridSpec, x: float, y: float, radius: float) -> bool:
-    """True if every cell of ``floor`` whose closure comes within ``radius`` of ``(x, y)`` is
-    one of the (window) grid's cells."""
-    if not any(grid.open_sides):
-        return True
-    i0, i1, j0, j1 = window_around(floor, x, y, radius)
-    lx = round((grid.spec.lower[0] - floor.lower[0]) / floor.resolution)
-    ly = round((grid.spec.lower[1] - floor.lower[1]) / floor.resolution)
-    wx, wy = grid.spec.shape
-    return lx <= i0 and i1 <= lx + wx and ly <= j0 and j1 <= ly + wy
-
-
-def _verdict(grid: ConfigurationGrid, start: Pose2D, region: GoalRegion, end_radius_m: float,
-             t0: float, floor: GridSpec | None = None) -> PathProof | None:
-    """The proof the (window) ``grid`` of the ``floor``'s grid gives, or None if it is a
-    window that cannot decide (see `path_exists_proof`). A whole-floor grid always decides."""
-    spec = grid.spec
-    floor = floor or spec
-
-    def proof(no_path: bool, detail: str) -> PathProof:
-        return PathProof(no_path, grid.clearance, spec.resolution, spec.headings, end_radius_m, detail,
-                         time.perf_counter() - t0)
-
-    goal_radius = end_radius_m + region.position_tolerance
-    gap = math.hypot(region.x - start.x, region.y - start.y)
-    if gap <= end_radius_m + goal_radius:
-        return proof(False, f"start and goal are {gap:.3f} m apart, too close for the complete check "
-                            f"(it needs more than {end_radius_m + goal_radius:.3f} m)")
-    seeds = grid.labels_in(grid.cells_near(start.x, start.y, end_radius_m))
-    targets = grid.labels_in(grid.cells_near(region.x, region.y, goal_radius))
-    windowed = any(grid.open_sides)
-    where = (f"at {spec.resolution:g} m x {spec.headings} headings, ignoring {end_radius_m:g} m "
-             f"around the start and the goal")
-    if windowed:
-        wx, wy = spec.shape
-        where += f"; decided on a {wx * spec.resolution:g} m x {wy * spec.resolution:g} m window"
-    if seeds & targets:
-        return proof(False, f"the optimistic grid connects start and goal ({where})")
-    if windowed:
-        border = grid.border_labels()
-        start_shut = _covers(grid, floor, start.x, start.y, end_radius_m) and not (seeds & border)
-        goal_shut = _covers(grid, floor, region.x, region.y, goal_radius) and not (targets & border)
-        if not (start_shut or goal_shut):
-            return None
-        what = ("no free cell near the start" if start_shut and not seeds else
-                "no free cell near the goal" if goal_shut and not targets else
-                "start and goal lie in different free components")
-    else:
-        what = ("no free cell near the start" if not seeds else
-                "no free cell near the goal" if not targets else
-                "start and goal lie in different free components")
-    return proof(True, f"no walking path with clearance >= {grid.clearance:.3f} m exists: {what} of the "
-                       f"optimistic grid ({where})")
-
-
-def _cached_proof(world: WalkingWorld, start: Pose2D, region: GoalRegion, ignore: frozenset[str],
-                  cache: WalkingCache | None) -> PathProof | None:
-    """The complete check if a grid (of the floor or a window) already in ``cache`` decides
-    it, else None."""
-    if cache is None:
-        return None
-    spec = _proof_spec(world, PROOF_RESOLUTION, PROOF_HEADINGS)
-    obstacles = world.obstacle_footprints(ignore=ignore)
-    t0 = time.perf_counter()
-    for grid in cache.cached_grids(obstacles, spec, tuple(world.footprint), "optimistic"):
-        if not grid.labelled:
-            continue
-        verdict = _verdict(grid, start, region, PROOF_END_RADIUS, t0, spec)
-        if verdict is not None:
-            return verdict
-    return None
 
 
 # --- the sampler --------------------------------------------------------------------------

@@ -56,7 +56,6 @@ def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> Str
     """
     if past(deadline):
         return _timeout("before planning", ())
-    scene = ctx.scene
     attempts: list[tuple[tuple[str, ...], str]] = []
     try:
         graph = context_task_graph(ctx, deadline)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from envmanip_tamp.samplers import walking_path as wp
+from envmanip_tamp.samplers import walking_proof as wp
 from envmanip_tamp.samplers.cspace_grid import GridSpec, build_grid, window_around
 from envmanip_tamp.samplers.walking_path import FootprintWalkingWorld, GoalRegion, WalkingCache, path_exists_proof
 from envmanip_tamp.world.footprint import Footprint
