@@ -171,7 +171,7 @@ def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 
             by_region.setdefault(label, []).append(i)
     pairs = {(i, j) for members in by_region.values() for i in members for j in members if i < j}
     walk = _walking_distances(fixed, scene.bounds, [anchors[n] for n in nodes], pairs=pairs,
-                              radius=min(scene.robot.footprint) / 2.0)
+                              radius=min(scene.robot.footprint) / 2.0, deadline=deadline)
 
     workload = {obj.name: obj.workload for obj in scene.movable}
     graph = nx.DiGraph()
@@ -272,6 +272,7 @@ def _walking_distances(
     *,
     pairs: Collection[tuple[int, int]] | None = None,
     radius: float = 0.0,
+    deadline: float | None = None,
 ) -> np.ndarray:
     """(k, k) walking distances (m) between ``anchors``: geodesics on the coarse floor grid
     of the floor points at least ``radius`` (m; the disc inscribed in the robot's footprint,
@@ -281,7 +282,8 @@ def _walking_distances(
 
     ``pairs`` ``(i, j)``: only these entries (and their mirror images) are needed; the others
     are left Euclidean. Each anchor's search then stops beyond its farthest partner (see
-    `DISTANCE_LIMIT`), so its cost follows its partners' spread, not the floor's area."""
+    `DISTANCE_LIMIT`), so its cost follows its partners' spread, not the floor's area.
+    ``deadline`` is checked between anchors (`TimeLimitReached`)."""
     spec = GridSpec(DISTANCE_RESOLUTION, 1, *bounds)
     half_diagonal = DISTANCE_RESOLUTION * math.sqrt(2.0) / 2.0
     blocked = rasterise(fixed, spec, max(radius - half_diagonal, half_diagonal),
@@ -309,6 +311,7 @@ def _walking_distances(
     for i, j in pairs:
         partners.setdefault(min(i, j), []).append(max(i, j))
     for i, js in sorted(partners.items()):
+        stop_if_past(deadline, "estimating the task graph's walking distances")
         targets = snapped[js]
         # the grid distance between two anchors is at least their cells' distance, less a
         # cell diagonal for the snapping; searching to a multiple of it finds most at once
