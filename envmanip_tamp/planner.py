@@ -14,9 +14,9 @@ from dataclasses import replace
 
 from envmanip_tamp.backends.ompl_planning import seed_ompl
 from envmanip_tamp.errors import EnvmanipError
-from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
 from envmanip_tamp.plan.model import Metrics, Plan
 from envmanip_tamp.plan.walk_bound import walk_efficiency
+from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import strategy as strategy_named
 from envmanip_tamp.world.inputs import Inputs

@@ -16,6 +16,7 @@ import numpy as np
 from envmanip_tamp.samplers.walking_world import CHECK_STEP
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
+
 @dataclass(frozen=True, slots=True)
 class GoalRegion:
     """Where a walk may end: within ``position_tolerance`` (m) of ``(x, y)`` and, unless
@@ -29,14 +30,14 @@ class GoalRegion:
 
     @classmethod
     def around(cls, pose: Pose2D, position_tolerance: float = 0.05,
-               heading_tolerance: float | None = 0.10) -> "GoalRegion":
+               heading_tolerance: float | None = 0.10) -> GoalRegion:
         """Around a pose; ``heading_tolerance=None`` leaves the heading free."""
         if heading_tolerance is None:
             return cls(pose.x, pose.y, position_tolerance, None)
         return cls(pose.x, pose.y, position_tolerance, pose.yaw, heading_tolerance)
 
     @classmethod
-    def of_goal(cls, goal) -> "GoalRegion":
+    def of_goal(cls, goal) -> GoalRegion:
         """The region of a scene's `envmanip_tamp.world.scene.Goal`."""
         return cls(goal.x, goal.y, goal.position_tolerance, goal.yaw, goal.heading_tolerance)
 
@@ -77,7 +78,7 @@ class WalkingPath:
     turning_rad: float = 0.0
 
     @classmethod
-    def from_array(cls, array: np.ndarray) -> "WalkingPath":
+    def from_array(cls, array: np.ndarray) -> WalkingPath:
         a = np.asarray(array, dtype=float).reshape(-1, 3)
         steps = np.diff(a, axis=0)
         length = float(np.hypot(steps[:, 0], steps[:, 1]).sum()) if len(a) > 1 else 0.0

@@ -57,7 +57,7 @@ class PlanningContext:
 
     @classmethod
     def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None, domain: Domain | None = None,
-              progress=None, walk_planner: str = "lattice") -> "PlanningContext":
+              progress=None, walk_planner: str = "lattice") -> PlanningContext:
         robot = PinocchioRobot(scene.robot)
         collision = FclCollisionWorld(scene, robot)
         return cls(scene, robot, collision, None, FclWalkingWorld(collision),

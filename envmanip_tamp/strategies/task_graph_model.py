@@ -59,9 +59,9 @@ from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.samplers.base import stop_if_past
 from envmanip_tamp.samplers.cspace_grid import (
     ConfigurationGrid,
-    floor_graph_edges,
     GridSpec,
     build_grid,
+    floor_graph_edges,
     rasterise,
     signed_distance,
 )
@@ -288,7 +288,7 @@ def _walking_distances(
     half_diagonal = DISTANCE_RESOLUTION * math.sqrt(2.0) / 2.0
     blocked = rasterise(fixed, spec, max(radius - half_diagonal, half_diagonal),
                         bounds=bounds if radius > half_diagonal else None)
-    nx_, ny_ = spec.shape
+    ny_ = spec.shape[1]
     points = np.asarray(anchors, dtype=float)
     euclid = np.hypot(points[:, None, 0] - points[None, :, 0], points[:, None, 1] - points[None, :, 1])
     free = np.flatnonzero(~blocked.ravel())
