@@ -48,8 +48,9 @@ from envmanip_tamp.world.footprint import Footprint
 Window = tuple[int, int, int, int]
 """A cell range ``(i0, i1, j0, j1)``: cells ``i0 <= ix < i1``, ``j0 <= iy < j1``."""
 
-MAX_PATCHES = 4096
-"""Object contributions memoised per grid (each a few hundred kB at most)."""
+MAX_PATCH_BYTES = 256_000_000
+"""Bytes of object contributions memoised per grid (one is 0.1-0.8 MB at 2 cm and 32 bins), the
+least recently used dropped first."""
 
 
 def geometry_key(fp: Footprint) -> tuple:
@@ -94,6 +95,7 @@ class IncrementalGrid:
         self.base_movable = {name: geometry_key(fp) for name, fp in movable.items()}
         self._base_footprints = dict(movable)
         self._patches: OrderedDict[tuple, _Patch] = OrderedDict()
+        self._patch_bytes = 0
         self.base = self._base_counts(list(fixed), list(movable.values()), deadline)
 
     # --- counts ---------------------------------------------------------------------------
@@ -153,8 +155,10 @@ class IncrementalGrid:
             counts[h] = np.rint(full[:shape[0], :shape[1]]).astype(np.int16)
         patch = _Patch(i0 - n, j0 - n, counts)
         self._patches[key] = patch
-        while len(self._patches) > MAX_PATCHES:
-            self._patches.popitem(last=False)
+        self._patch_bytes += counts.nbytes
+        while self._patch_bytes > MAX_PATCH_BYTES and len(self._patches) > 1:
+            _, old = self._patches.popitem(last=False)
+            self._patch_bytes -= old.counts.nbytes
         return patch
 
     def _apply(self, counts: np.ndarray, window: Window, fp: Footprint, sign: int) -> None:
@@ -209,4 +213,4 @@ class IncrementalGrid:
     @property
     def nbytes(self) -> int:
         """Bytes held by the base counts and the memoised object contributions."""
-        return self.base.nbytes + sum(p.counts.nbytes for p in self._patches.values())
+        return self.base.nbytes + self._patch_bytes
