@@ -33,14 +33,12 @@ from envmanip_tamp.samplers.walking_path import (
     sample_walking_path,
 )
 from envmanip_tamp.world.footprint import Footprint, separation
-from envmanip_tamp.world.shapes import Box, Pose2D
+from envmanip_tamp.world.shapes import Pose2D
+from tests.samplers.footprints import FOOT, box
 
-FOOT = (0.36, 0.62)
 RADIUS = math.hypot(*FOOT) / 2.0
 
 
-def box(x, y, sx, sy, yaw=0.0) -> Footprint:
-    return Footprint.of_shape(Box((sx, sy, 1.0)), Pose2D(x, y, yaw))
 
 
 def clutter(seed: int, n: int = 8, size=(4.0, 3.0)) -> list[Footprint]:

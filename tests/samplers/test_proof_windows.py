@@ -8,18 +8,21 @@ import pytest
 
 from envmanip_tamp.samplers import walking_proof as wp
 from envmanip_tamp.samplers.cspace_grid import GridSpec, build_grid, window_around
-from envmanip_tamp.samplers.walking_path import FootprintWalkingWorld, GoalRegion, WalkingCache, path_exists_proof
+from envmanip_tamp.samplers.walking_path import (
+    FootprintWalkingWorld,
+    GoalRegion,
+    WalkingCache,
+    path_exists_proof,
+)
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.scene import load_scene
-from envmanip_tamp.world.shapes import Box, Pose2D
+from envmanip_tamp.world.shapes import Pose2D
 from tests.conftest import REPO, SCENES
+from tests.samplers.footprints import FOOT, box
 
-FOOT = (0.36, 0.62)
 BOUNDS = ((0.0, 0.0), (6.0, 4.0))
 
 
-def box(x, y, sx, sy, yaw=0.0) -> Footprint:
-    return Footprint.of_shape(Box((sx, sy, 1.0)), Pose2D(x, y, yaw))
 
 
 def clutter(seed: int, n: int = 10) -> list[Footprint]:

@@ -18,6 +18,7 @@ What is proven here, on the exact pure-Python footprint world (`FootprintWalking
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 
@@ -51,10 +52,9 @@ from envmanip_tamp.samplers.walking_path import (
     walk_planners,
 )
 from envmanip_tamp.world.footprint import Footprint
-from envmanip_tamp.world.shapes import Box, Pose2D, wrap_angle
+from envmanip_tamp.world.shapes import Pose2D, wrap_angle
+from tests.samplers.footprints import FOOT, box
 
-FOOT = (0.36, 0.62)
-"""HRP-2's walking footprint (length along the heading, width), m."""
 RADIUS = math.hypot(*FOOT) / 2.0
 FLOOR = ((0.0, 0.0), (6.0, 4.0))
 SPEC = GridSpec(LATTICE_RESOLUTION, LATTICE_HEADINGS, *FLOOR)
@@ -64,8 +64,6 @@ GENEROUS = Budget(attempts=8, time_s=30.0)
 machine does not change an outcome."""
 
 
-def box(x: float, y: float, sx: float, sy: float, yaw: float = 0.0) -> Footprint:
-    return Footprint.of_shape(Box((sx, sy, 1.0)), Pose2D(x, y, yaw))
 
 
 def random_object(rng: np.random.Generator, lower=(0.4, 0.3), upper=(5.6, 3.7)) -> Footprint:
@@ -310,7 +308,7 @@ def lattice_cost(spec: GridSpec, poses: np.ndarray) -> float:
     planar move at one heading or a turn to the next bin); fails on any other step."""
     cells = [spec.index_of(Pose2D(*p)) for p in poses]
     cost = 0.0
-    for (h0, x0, y0), (h1, x1, y1) in zip(cells[:-1], cells[1:]):
+    for (h0, x0, y0), (h1, x1, y1) in itertools.pairwise(cells):
         dh = (h1 - h0) % spec.headings
         if (x0, y0) == (x1, y1) and dh in (1, spec.headings - 1):
             cost += TURN_WEIGHT * spec.heading_step
@@ -352,7 +350,7 @@ def test_lattice_walk_finds_no_path_between_components_of_the_conservative_grid(
 
 
 def test_the_default_planner_walks_every_pair_the_conservative_grid_connects(clutter):
-    seed, world, lattice, grid = clutter
+    seed, world, _lattice, grid = clutter
     assert walk_planners()[0] == "lattice"
     cache = WalkingCache()
     for start, goal in cell_pairs(grid, np.random.default_rng(20 + seed), 4, min_gap=1.0):
@@ -382,7 +380,7 @@ def lattice_distances(grid, source: tuple[int, int, int]) -> np.ndarray:
     """Exact lattice costs from ``source`` (h, ix, iy) to every cell: Dijkstra on the free cells,
     8 planar moves per heading and turns to the neighbouring bins."""
     free = grid.free
-    H, nx, ny = free.shape
+    _H, nx, ny = free.shape
     idx = np.arange(free.size).reshape(free.shape)
     rows, cols, weights = [], [], []
     for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
@@ -426,7 +424,7 @@ def coarse_queries():
 
 
 def test_the_lattice_cost_is_within_epsilon_of_the_lattice_shortest_path(coarse_queries):
-    never = lambda a, b: False  # noqa: E731  (cell-centre ends: nothing to join)
+    never = lambda a, b: False
     ratios = []
     for world, lattice, start, goal, shortest in coarse_queries:
         found = lattice_walk(lattice, world.movable_footprints(), start, [goal], joins=never)
@@ -438,7 +436,7 @@ def test_the_lattice_cost_is_within_epsilon_of_the_lattice_shortest_path(coarse_
 
 
 def test_plain_astar_returns_the_lattice_shortest_path(coarse_queries):
-    never = lambda a, b: False  # noqa: E731
+    never = lambda a, b: False
     worst = 1.0
     for world, lattice, start, goal, shortest in coarse_queries:
         found = lattice_walk(lattice, world.movable_footprints(), start, [goal], joins=never, epsilon=1.0)
@@ -671,7 +669,7 @@ def test_merge_runs_drops_only_waypoints_inside_runs_of_equal_moves():
     assert merged.tolist() == path[kept].tolist()
     # the same motion: each waypoint left out lies on the straight move between the kept ones
     # around it (the heading turning the short way)
-    for a, b in zip(kept[:-1], kept[1:]):
+    for a, b in itertools.pairwise(kept):
         move = path[b] - path[a]
         move[2] = wrap_angle(move[2])
         for k in range(a + 1, b):

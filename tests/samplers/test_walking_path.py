@@ -44,14 +44,12 @@ from envmanip_tamp.samplers.walking_path import (
 from envmanip_tamp.samplers.walking_world import disk_reachability
 from envmanip_tamp.world.footprint import Footprint, separation
 from envmanip_tamp.world.shapes import Box, Pose2D, wrap_angle
+from tests.samplers.footprints import FOOT, box
 
 REPO = Path(__file__).resolve().parents[2]
-FOOT = (0.36, 0.62)
 RADIUS = math.hypot(*FOOT) / 2.0
 
 
-def box(x: float, y: float, sx: float, sy: float, yaw: float = 0.0) -> Footprint:
-    return Footprint.of_shape(Box((sx, sy, 1.0)), Pose2D(x, y, yaw))
 
 
 def gap_world(gap: float, thickness: float = 0.1) -> FootprintWalkingWorld:
