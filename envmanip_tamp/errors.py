@@ -61,6 +61,6 @@ class InputError(EnvmanipError):
         line: int | None = None,
         field: str | None = None,
         expected: str | None = None,
-    ) -> "InputError":
+    ) -> InputError:
         """Build an error with a single problem."""
         return cls(Problem(str(file), what, line, field, expected))

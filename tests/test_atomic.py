@@ -81,10 +81,9 @@ def test_atomic_output_publishes_on_success_only(tmp_path):
 def test_atomic_output_removes_the_temporary_on_error(tmp_path):
     target = tmp_path / "figure.png"
     target.write_bytes(b"old")
-    with pytest.raises(RuntimeError, match="boom"):
-        with atomic_output(target) as tmp:
-            tmp.write_bytes(b"half")
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"), atomic_output(target) as tmp:
+        tmp.write_bytes(b"half")
+        raise RuntimeError("boom")
     assert target.read_bytes() == b"old"
     assert list(tmp_path.iterdir()) == [target]
 

@@ -18,7 +18,7 @@ README = REPO / "README.md"
 def quickstart(marker: str) -> str:
     """The single shell command in the code block after ``<!-- quickstart:MARKER -->``."""
     text = README.read_text()
-    match = re.search(rf"<!-- quickstart:{marker} -->\s*```sh\n(.*?)\n```", text, re.S)
+    match = re.search(rf"<!-- quickstart:{marker} -->\s*```sh\n(.*?)\n```", text, re.DOTALL)
     assert match, f"README has no quickstart:{marker} block"
     lines = [line for line in match.group(1).splitlines() if line.strip()]
     assert len(lines) == 1, "each quick-start step is exactly one command"

@@ -272,7 +272,7 @@ class FclCollisionWorld:
         self._solid_manager.setup()
 
     @contextlib.contextmanager
-    def without(self, names: Collection[str]) -> Iterator["FclCollisionWorld"]:
+    def without(self, names: Collection[str]) -> Iterator[FclCollisionWorld]:
         """Treat the objects ``names`` as absent inside the block."""
         removed = [n for n in names if n not in self._absent]
         for name in removed:
@@ -284,7 +284,7 @@ class FclCollisionWorld:
                 self.restore_object(name)
 
     @contextlib.contextmanager
-    def saved(self) -> Iterator["FclCollisionWorld"]:
+    def saved(self) -> Iterator[FclCollisionWorld]:
         """Where every movable object is, and which objects are absent, are restored when the
         block ends (to try a displacement and roll it back)."""
         poses, frames, absent = dict(self._poses), dict(self._frames), set(self._absent)

@@ -100,7 +100,7 @@ class QpWorkspace:
     """A clarabel solver kept between QPs of the same sparsity pattern (scratch state of one
     IK solve; not shared between threads). :func:`solve_qp` updates its data in place."""
 
-    __slots__ = ("solver", "signature")
+    __slots__ = ("signature", "solver")
 
     def __init__(self) -> None:
         self.solver: clarabel.DefaultSolver | None = None
@@ -143,7 +143,7 @@ class SparsityPattern:
     shape: tuple[int, int]
 
     @classmethod
-    def of(cls, mask: np.ndarray) -> "SparsityPattern":
+    def of(cls, mask: np.ndarray) -> SparsityPattern:
         columns, rows = np.nonzero(mask.T)
         indptr = np.zeros(mask.shape[1] + 1, dtype=np.int32)
         np.cumsum(np.bincount(columns, minlength=mask.shape[1]), out=indptr[1:])

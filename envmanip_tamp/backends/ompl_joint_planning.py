@@ -89,7 +89,7 @@ class _MotionValidator(ob.MotionValidator):
         self._d = dimension
         self._motion_valid = motion_valid
 
-    def checkMotion(self, a: ob.State, b: ob.State) -> bool:  # noqa: N802 (OMPL's name)
+    def checkMotion(self, a: ob.State, b: ob.State) -> bool:
         d = self._d
         return bool(self._motion_valid(np.array(a[0:d]), np.array(b[0:d])))
 

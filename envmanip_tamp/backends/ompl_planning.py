@@ -280,7 +280,7 @@ class _CallableMotionValidator(ob.MotionValidator):
         super().__init__(si)
         self._motion_valid = motion_valid
 
-    def checkMotion(self, a: ob.State, b: ob.State) -> bool:  # noqa: N802 (OMPL's name)
+    def checkMotion(self, a: ob.State, b: ob.State) -> bool:
         return self._motion_valid((a.getX(), a.getY(), a.getYaw()), (b.getX(), b.getY(), b.getYaw()))
 
 

@@ -35,7 +35,6 @@ from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D, Primitive, Shape
 
-
 TOLERANCE = 1e-3
 """Default penetration (m) a pair may have without being a collision."""
 FLOOR_PENETRATION = 0.005
@@ -254,14 +253,14 @@ class PyBulletWorld:
             with contextlib.suppress(pybullet.error):
                 self._client.disconnect()
 
-    def __enter__(self) -> "PyBulletWorld":
+    def __enter__(self) -> PyBulletWorld:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
     @contextlib.contextmanager
-    def saved(self) -> Iterator["PyBulletWorld"]:
+    def saved(self) -> Iterator[PyBulletWorld]:
         """Save every pose and joint value; restore them when the block ends."""
         state = self._client.saveState()
         poses = dict(self._poses)

@@ -194,7 +194,7 @@ class IkProblem:
         object.__setattr__(self, "_layouts", {})  # sparsity patterns, built on first use
 
     def retargeted(self, *, hands: Sequence[HandTask] | None = None,
-                   nominal: np.ndarray | None = None) -> "IkProblem":
+                   nominal: np.ndarray | None = None) -> IkProblem:
         """This problem with other hand targets and/or another posture to pull towards, its
         derived fields and sparsity layouts shared (no recomputation: for the many solves of
         one motion). ``hands`` must task the same frames, in the same order."""
@@ -211,7 +211,7 @@ class IkProblem:
             object.__setattr__(clone, "nominal", nominal)
         return clone
 
-    def layout(self, balance: bool) -> "QpLayout | None":
+    def layout(self, balance: bool) -> QpLayout | None:
         """The CSC index arrays of the QP's P and A under :attr:`structure` (``None``
         without one), with or without the balance rows."""
         if self.structure is None:

@@ -31,9 +31,9 @@ from matplotlib.ticker import MultipleLocator
 
 from envmanip_tamp.atomic import atomic_output
 from envmanip_tamp.errors import InputError
-from envmanip_tamp.samplers.reachable_area import ReachableArea, draw_reachable_area
 from envmanip_tamp.plan.labels import Box2, Label, LabelLayout, place_labels
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, Plan, WalkStep
+from envmanip_tamp.samplers.reachable_area import ReachableArea, draw_reachable_area
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 

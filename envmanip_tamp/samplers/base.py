@@ -50,12 +50,12 @@ class Budget:
     time_s: float = 1.0
     stop_at: float | None = None
 
-    def scaled(self, factor: float) -> "Budget":
+    def scaled(self, factor: float) -> Budget:
         """A budget ``factor`` times larger (backtracking grows budgets this way); the hard
         deadline stays."""
         return Budget(max(1, int(round(self.attempts * factor))), self.time_s * factor, self.stop_at)
 
-    def until(self, deadline: float | None) -> "Budget":
+    def until(self, deadline: float | None) -> Budget:
         """This budget, ending at the ``time.perf_counter()`` value ``deadline`` (s) at the
         latest (the earlier of it and any deadline already set); None changes nothing."""
         if deadline is None:
@@ -63,7 +63,7 @@ class Budget:
         stop = deadline if self.stop_at is None else min(self.stop_at, deadline)
         return Budget(self.attempts, self.time_s, stop)
 
-    def with_attempts(self, attempts: int) -> "Budget":
+    def with_attempts(self, attempts: int) -> Budget:
         """The same time and deadline with another number of attempts."""
         return Budget(attempts, self.time_s, self.stop_at)
 
@@ -113,11 +113,11 @@ class Outcome(Generic[T]):
         return self.failure is None
 
     @classmethod
-    def success(cls, value: T) -> "Outcome[T]":
+    def success(cls, value: T) -> Outcome[T]:
         return cls(value=value)
 
     @classmethod
-    def fail(cls, failure: Failure, detail: str = "") -> "Outcome[T]":
+    def fail(cls, failure: Failure, detail: str = "") -> Outcome[T]:
         return cls(failure=failure, detail=detail)
 
     def __str__(self) -> str:

@@ -62,7 +62,7 @@ class Corridor:
         *,
         margin_m: float = 0.0,
         step_m: float = CHECK_STEP,
-    ) -> "Corridor":
+    ) -> Corridor:
         """The corridor of ``path`` for a ``(length, width)`` (m) footprint, grown by
         ``margin_m`` (m), sampled every ``step_m`` (m) of footprint motion."""
         length, width = float(footprint[0]), float(footprint[1])
@@ -71,7 +71,7 @@ class Corridor:
 
     @classmethod
     def of_poses(cls, poses: np.ndarray, footprint: tuple[float, float], *, margin_m: float = 0.0,
-                 step_m: float = CHECK_STEP) -> "Corridor":
+                 step_m: float = CHECK_STEP) -> Corridor:
         """The corridor of already dense (N, 3) ``poses`` (see the module docstring)."""
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
         grow = margin_m + step_m / 2.0
@@ -89,7 +89,7 @@ class Corridor:
                    corners, boxes)
 
     @classmethod
-    def merged(cls, corridors: Sequence["Corridor"]) -> "Corridor":
+    def merged(cls, corridors: Sequence[Corridor]) -> Corridor:
         """One corridor of several with the same footprint and growth (a plan's later walks)."""
         if not corridors:
             raise ValueError("merged() needs at least one corridor")

@@ -71,7 +71,7 @@ class HeldObject:
 
     @classmethod
     def grasped(cls, robot: PinocchioRobot, q: np.ndarray, hands: Sequence[str],
-                position: Sequence[float], yaw: float = 0.0) -> "HeldObject":
+                position: Sequence[float], yaw: float = 0.0) -> HeldObject:
         """The object whose frame is at ``position`` (world, m), turned by ``yaw`` (rad) about
         z, held by ``hands`` of the robot at configuration ``q``."""
         if not hands:

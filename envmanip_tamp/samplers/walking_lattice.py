@@ -132,7 +132,7 @@ def _seeds(grid: ConfigurationGrid, pose: Pose2D, heading_weight: float, joins,
             gap = math.hypot(centre.x - pose.x, centre.y - pose.y)
             # the exact search moves on from its own cell: no other needed
             return [(h, ix, iy, gap + heading_weight * abs(wrap_angle(centre.yaw - pose.yaw)))]
-    r = int(math.ceil(ATTACH_RADIUS / spec.resolution))
+    r = math.ceil(ATTACH_RADIUS / spec.resolution)
     i0, i1 = max(ix - r, 0), min(ix + r + 1, wx)
     j0, j1 = max(iy - r, 0), min(iy + r + 1, wy)
     hs, xs, ys = np.nonzero(grid.free[:, i0:i1, j0:j1])

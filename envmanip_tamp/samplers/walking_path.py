@@ -77,9 +77,24 @@ from envmanip_tamp.samplers.walks import Goal, GoalRegion, WalkingPath, check_pa
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
 __all__ = [
-    "CHECK_STEP", "FclWalkingWorld", "FootprintWalkingWorld", "GoalRegion", "PathProof", "WalkingCache",
-    "WalkingPath", "WalkingValidity", "WalkingWorld", "check_path", "densify", "path_exists_proof",
-    "pulled_taut", "sample_walking_path", "PROOF_END_RADIUS", "PROOF_HEADINGS", "PROOF_RESOLUTION", "Goal",
+    "CHECK_STEP",
+    "PROOF_END_RADIUS",
+    "PROOF_HEADINGS",
+    "PROOF_RESOLUTION",
+    "FclWalkingWorld",
+    "FootprintWalkingWorld",
+    "Goal",
+    "GoalRegion",
+    "PathProof",
+    "WalkingCache",
+    "WalkingPath",
+    "WalkingValidity",
+    "WalkingWorld",
+    "check_path",
+    "densify",
+    "path_exists_proof",
+    "pulled_taut",
+    "sample_walking_path",
 ]
 
 log = logging.getLogger(__name__)

@@ -131,7 +131,7 @@ class FootprintWalkingWorld:
         self._boxes = {name: fp.bounds() for name, fp in self.obstacles.items()}
 
     @classmethod
-    def from_scene(cls, scene) -> "FootprintWalkingWorld":
+    def from_scene(cls, scene) -> FootprintWalkingWorld:
         """The fixed and movable footprints of a `envmanip_tamp.world.scene.Scene`."""
         obstacles = {f.name: Footprint.of_shape(f.shape, f.pose) for f in scene.fixed}
         obstacles.update({obj.name: obj.footprint() for obj in scene.movable})
@@ -275,7 +275,7 @@ class WalkingCache:
                                             window=window, clearance=clearance),
                          self.max_grids, self.max_grid_bytes)
 
-    def lattice(self, world: "WalkingWorld", spec: GridSpec, *, deadline: float | None = None) -> IncrementalGrid:
+    def lattice(self, world: WalkingWorld, spec: GridSpec, *, deadline: float | None = None) -> IncrementalGrid:
         """The conservative grid counts of ``world`` on ``spec`` (`IncrementalGrid`), built on
         first use from the fixed geometry and the movable objects where they stand then, and
         kept for the run (every arrangement of the objects is derived from it)."""
@@ -408,8 +408,7 @@ class WalkingValidity:
         m = math.inf
         for o in self._cover:
             v = flat[int(bx + o * ux) * ny + int(by + o * uy)]
-            if v < m:
-                m = v
+            m = min(m, v)
         margin = m - self._free_at
         if margin > 0.0:
             return margin
@@ -463,7 +462,7 @@ class WalkingValidity:
                     return False
             if u >= 1.0:
                 return True
-            s += verdict if verdict > step else step
+            s += max(step, verdict)
 
     def motion_certified(self, a: Sequence[float], b: Sequence[float]) -> bool:
         """Whether the straight motion from ``a`` to ``b`` is valid, certified rather than

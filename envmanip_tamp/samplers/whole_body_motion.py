@@ -131,7 +131,7 @@ class PostureSequence:
             raise ValueError("a posture sequence has at least one posture")
 
     @classmethod
-    def of(cls, postures: Sequence[np.ndarray], method: str) -> "PostureSequence":
+    def of(cls, postures: Sequence[np.ndarray], method: str) -> PostureSequence:
         """The sequence of configurations ``postures`` (arrays, nq each)."""
         return cls(tuple(tuple(float(v) for v in q) for q in postures), method)
 
@@ -152,11 +152,11 @@ class PostureSequence:
         joints = self.joints()
         return float(np.abs(np.diff(joints, axis=0)).max()) if len(joints) > 1 else 0.0
 
-    def reversed(self) -> "PostureSequence":
+    def reversed(self) -> PostureSequence:
         """The same postures, last to first."""
         return PostureSequence(self.q[::-1], self.method)
 
-    def then(self, other: "PostureSequence") -> "PostureSequence":
+    def then(self, other: PostureSequence) -> PostureSequence:
         """This sequence followed by ``other``, which must begin at this one's last posture
         (that posture is kept once)."""
         if not np.allclose(self.q[-1], other.q[0], atol=1e-9):

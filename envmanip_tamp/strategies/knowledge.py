@@ -183,7 +183,7 @@ class Knowledge:
         self.facts = {f for f in self.facts if not names & set(f[1:])}
 
 
-def assign_role(roles: "Roles", predicate: str, place: int, conf: str, sources: set[str],
+def assign_role(roles: Roles, predicate: str, place: int, conf: str, sources: set[str],
                 targets: set[str]) -> None:
     """File configuration ``conf``, at ``place`` of a certified ``predicate`` fact, among the
     walk sources or targets (a source is never a target: actions reach it themselves)."""

@@ -27,6 +27,7 @@ passed the refinement stops with a ``BUDGET`` failure whose detail starts with
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -47,7 +48,13 @@ from envmanip_tamp.samplers.displacement_location import (
 )
 from envmanip_tamp.samplers.motion_phases import reach_motion, release_motion
 from envmanip_tamp.samplers.standing_location import Stance, search_standing_location
-from envmanip_tamp.samplers.walking_path import GoalRegion, WalkingPath, check_path, densify, sample_walking_path
+from envmanip_tamp.samplers.walking_path import (
+    GoalRegion,
+    WalkingPath,
+    check_path,
+    densify,
+    sample_walking_path,
+)
 from envmanip_tamp.samplers.walking_world import WalkingValidity, disk_reachability
 from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
 from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequence
@@ -177,11 +184,12 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
         releases: dict[Pose2D, PostureSequence] = {}
 
         def can_release(at: Pose2D, n: str = name, q0: np.ndarray = grasp_q, st: Pose2D = s.pose,
-                        targets=s.targets, source: Pose2D = poses[name]) -> bool:
+                        targets=s.targets, source: Pose2D = poses[name], tries=back_offs,
+                        found: dict[Pose2D, PostureSequence] = releases) -> bool:
             """The robot holding the object can stand at ``at`` and let go of it there."""
-            release = _release_at(ctx, n, q0, st, targets, source, at, deadline, back_offs)
+            release = _release_at(ctx, n, q0, st, targets, source, at, deadline, tries)
             if release is not None:
-                releases[at] = release
+                found[at] = release
             return release is not None
 
         if past(deadline):
@@ -377,7 +385,7 @@ def _plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D,
 
 
 def _path_length(path: Sequence[Pose2D]) -> float:
-    return sum(p.distance_to(q) for p, q in zip(path[:-1], path[1:]))
+    return sum(p.distance_to(q) for p, q in itertools.pairwise(path))
 
 
 def _carry_taut(path: list[Pose2D], valid) -> list[Pose2D]:

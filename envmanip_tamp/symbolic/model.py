@@ -14,16 +14,43 @@ PDDLStream-style statement of which geometric sampler certifies which static pre
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Literal
-from collections.abc import Mapping
 
 __all__ = [
-    "Action", "AddEffect", "And", "Atom", "BinOp", "ConditionalEffect", "Constant", "DelEffect",
-    "DerivedPredicate", "Domain", "Effect", "Equals", "Exists", "ForAll", "ForAllEffect",
-    "Formula", "Function", "FluentRef", "Imply", "Increase", "Not", "NumConst", "NumExpr", "Or",
-    "Predicate", "SamplerDecl", "SourceLoc", "Type", "Variable", "ROOT_TYPE", "iter_effects",
+    "ROOT_TYPE",
+    "Action",
+    "AddEffect",
+    "And",
+    "Atom",
+    "BinOp",
+    "ConditionalEffect",
+    "Constant",
+    "DelEffect",
+    "DerivedPredicate",
+    "Domain",
+    "Effect",
+    "Equals",
+    "Exists",
+    "FluentRef",
+    "ForAll",
+    "ForAllEffect",
+    "Formula",
+    "Function",
+    "Imply",
+    "Increase",
+    "Not",
+    "NumConst",
+    "NumExpr",
+    "Or",
+    "Predicate",
+    "SamplerDecl",
+    "SourceLoc",
+    "Type",
+    "Variable",
+    "iter_effects",
 ]
 
 ROOT_TYPE = "object"

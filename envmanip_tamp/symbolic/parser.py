@@ -40,7 +40,13 @@ from pathlib import Path
 from envmanip_tamp.errors import InputError, Problem
 from envmanip_tamp.symbolic import model as m
 from envmanip_tamp.symbolic.sexpr import (
-    NAME, DomainFile, SExpr, SList, Symbol, load_domain_files, show,
+    NAME,
+    DomainFile,
+    SExpr,
+    SList,
+    Symbol,
+    load_domain_files,
+    show,
 )
 
 __all__ = ["REQUIRED_TYPE", "REQUIREMENTS", "parse_domain"]

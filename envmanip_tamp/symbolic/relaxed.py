@@ -35,8 +35,17 @@ from envmanip_tamp.symbolic.problem import GroundAtom
 from envmanip_tamp.symbolic.state import Facts, Query, State
 from envmanip_tamp.symbolic.successors import GroundAction, Task
 
-__all__ = ["FF", "HEURISTICS", "HAdd", "HMax", "MAX_GROUNDINGS", "MAX_GROUND_ACTIONS",
-           "UnknownHeuristicError", "blind", "heuristic_for"]
+__all__ = [
+    "FF",
+    "HEURISTICS",
+    "MAX_GROUNDINGS",
+    "MAX_GROUND_ACTIONS",
+    "HAdd",
+    "HMax",
+    "UnknownHeuristicError",
+    "blind",
+    "heuristic_for",
+]
 
 MAX_GROUNDINGS = 20_000  # bindings one quantifier may expand to before it is relaxed to true
 MAX_GROUND_ACTIONS = 200_000  # beyond this the heuristic gives up: it returns zero (blind)

@@ -37,8 +37,17 @@ from envmanip_tamp.symbolic import model as m
 from envmanip_tamp.symbolic.problem import GroundAtom, Problem
 from envmanip_tamp.symbolic.query import Query, compile_conjunction, free_variables, substitute
 
-__all__ = ["Facts", "FactIndex", "Query", "State", "StaticContext", "derive", "free_variables",
-           "holds", "substitute"]  # Query, free_variables, substitute: from .query
+__all__ = [
+    "FactIndex",
+    "Facts",
+    "Query",
+    "State",
+    "StaticContext",
+    "derive",
+    "free_variables",
+    "holds",
+    "substitute",
+]  # Query, free_variables, substitute: from .query
 
 _LAZY = 1 << 30  # join-order estimate of an unmaterialised derived predicate: join it last
 
@@ -198,7 +207,7 @@ class Facts:
     Derived atoms are memoised in the object (one per state, short-lived).
     """
 
-    __slots__ = ("state", "static", "_fluents", "_derived", "_memo")
+    __slots__ = ("_derived", "_fluents", "_memo", "state", "static")
 
     def __init__(self, state: State, static: StaticContext):
         self.state = state
@@ -389,7 +398,7 @@ class Facts:
 class _Deferred:
     """Candidates of a derived atom joined before its predicate was materialised."""
 
-    __slots__ = ("facts", "atom", "binding")
+    __slots__ = ("atom", "binding", "facts")
 
     def __init__(self, facts: Facts, atom: m.Atom, binding: Mapping[str, str]):
         self.facts, self.atom, self.binding = facts, atom, binding

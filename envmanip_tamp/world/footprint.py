@@ -29,17 +29,17 @@ class Footprint:
     radius: float | None = None
 
     @classmethod
-    def rectangle(cls, pose: Pose2D, length: float, width: float) -> "Footprint":
+    def rectangle(cls, pose: Pose2D, length: float, width: float) -> Footprint:
         """A ``length`` (along ``pose.yaw``) x ``width`` rectangle centred on the pose."""
         corners = Box((length, width, 1.0)).footprint_corners()
         return cls((pose.x, pose.y), pose.transform_points(corners))
 
     @classmethod
-    def disk(cls, x: float, y: float, radius: float) -> "Footprint":
+    def disk(cls, x: float, y: float, radius: float) -> Footprint:
         return cls((x, y), radius=radius)
 
     @classmethod
-    def of_shape(cls, shape: Shape, pose: Pose2D) -> "Footprint":
+    def of_shape(cls, shape: Shape, pose: Pose2D) -> Footprint:
         """The floor footprint of a shape standing at ``pose``."""
         if isinstance(shape, Cylinder):
             return cls.disk(pose.x, pose.y, shape.radius)

@@ -61,7 +61,7 @@ class GraspSpec:
     name: str
     hands: tuple[HandTarget, ...]
 
-    def rotated(self, angle: float, suffix: str) -> "GraspSpec":
+    def rotated(self, angle: float, suffix: str) -> GraspSpec:
         """The same grasp turned by ``angle`` (rad) about the object's vertical axis."""
         c, s = math.cos(angle), math.sin(angle)
 
@@ -108,7 +108,7 @@ class ObjectType:
     def height(self) -> float:
         return self.shape.height
 
-    def scaled(self, shape: Shape) -> "ObjectType":
+    def scaled(self, shape: Shape) -> ObjectType:
         """This type with another envelope; parts and grasps scale with it.
 
         Used when a scene overrides ``size`` (boxes) or ``radius`` (cylinders).

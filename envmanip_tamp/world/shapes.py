@@ -26,7 +26,7 @@ class Pose2D:
     yaw: float = 0.0
 
     @classmethod
-    def of(cls, values: tuple[float, ...] | list[float]) -> "Pose2D":
+    def of(cls, values: tuple[float, ...] | list[float]) -> Pose2D:
         """From ``[x, y]`` or ``[x, y, yaw]``."""
         return cls(float(values[0]), float(values[1]), float(values[2]) if len(values) > 2 else 0.0)
 
@@ -42,7 +42,7 @@ class Pose2D:
         """Map (N, 2) points from this pose's frame into the world frame."""
         return np.asarray(points, dtype=float) @ self.rotation().T + np.array([self.x, self.y])
 
-    def distance_to(self, other: "Pose2D") -> float:
+    def distance_to(self, other: Pose2D) -> float:
         """Euclidean distance of the positions (m)."""
         return math.hypot(self.x - other.x, self.y - other.y)
 

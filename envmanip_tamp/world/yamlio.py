@@ -79,7 +79,7 @@ def load_yaml(path: Path) -> Any:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError.at(path, f"cannot read file: {exc}") from None
     try:
-        return yaml.load(text, Loader=_LineLoader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_LineLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
@@ -165,7 +165,7 @@ class FieldReader:
         if self.problems:
             raise InputError(self.problems)
 
-    def child(self, key: str, data: Any, index: int | None = None) -> "FieldReader":
+    def child(self, key: str, data: Any, index: int | None = None) -> FieldReader:
         """A reader for a nested mapping sharing this reader's problem list."""
         name = key if index is None else f"{key}[{index}]"
         prefix = f"{self.prefix}.{name}" if self.prefix else name

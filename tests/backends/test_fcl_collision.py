@@ -196,7 +196,7 @@ def test_the_planners_footprint_distance_query_survives_the_pair_that_aborted_fc
 
     script = tmp_path / "pair.py"
     script.write_text(ABORTING_PAIR)
-    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stderr[-500:]
     assert float(done.stdout.strip().splitlines()[-1]) < 0.0  # they overlap: reported, not a crash
 

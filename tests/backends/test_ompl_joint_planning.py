@@ -38,7 +38,7 @@ def test_path_around_a_ball_is_valid_state_by_state():
         assert np.all(path >= LOWER) and np.all(path <= UPPER)
         dense = np.vstack([path[:1]] + [interpolate_joints(a, b, 0.05) for a, b in zip(path, path[1:])])
         assert all(outside_ball(x) for x in dense)
-    length = lambda p: np.linalg.norm(np.diff(p, axis=0), axis=1).sum()  # noqa: E731
+    length = lambda p: np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
     assert length(plan.path) <= length(plan.raw_path) + 1e-9
     assert plan.checks > 0 and plan.plan_time_s >= 0.0
 
@@ -53,7 +53,7 @@ def test_invalid_ends_and_no_path_are_statuses():
     assert plan_joint_path(outside_ball, [0.1, 0.0, 0.0], goal, LOWER, UPPER).status == "invalid start"
     assert plan_joint_path(outside_ball, start, [0.0, 0.2, 0.0], LOWER, UPPER).status == "invalid goal"
     assert plan_joint_path(outside_ball, [1.5, 0.0, 0.0], goal, LOWER, UPPER).status == "invalid start"
-    wall = lambda x: abs(x[0]) > 0.1  # noqa: E731  (splits the box in two)
+    wall = lambda x: abs(x[0]) > 0.1
     plan = plan_joint_path(wall, start, goal, LOWER, UPPER, max_checks=2000, time_limit_s=10.0)
     assert plan.status == "no path" and plan.path is None and plan.raw_path is None
     assert plan.checks >= 2000

@@ -7,8 +7,6 @@ import itertools
 
 import numpy as np
 import pytest
-
-from envmanip_tamp.world.object_types import fallback_colour
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.image import imread
@@ -22,6 +20,7 @@ from envmanip_tamp.plan.render import (
     render_top_down,
     top_down_figure,
 )
+from envmanip_tamp.world.object_types import fallback_colour
 
 
 def read_png(path) -> np.ndarray:

@@ -60,7 +60,7 @@ def plan(scene, robot) -> Plan:
     through to the goal: every geometric payload from the samplers."""
     world = FclCollisionWorld(scene, robot)
     chair = scene.movable_named(CHAIR)
-    valid = lambda q: not world.robot_collisions(q, ignore=(CHAIR,))  # noqa: E731
+    valid = lambda q: not world.robot_collisions(q, ignore=(CHAIR,))
     walk_in = _walk(world, scene.start, Goal(STANCE.x, STANCE.y, STANCE.yaw, 1e-3, 1e-3), "(walk q0 q1)")
 
     targets = grasp_targets(chair.type.grasps[0], chair.pose)

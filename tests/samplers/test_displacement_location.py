@@ -146,7 +146,7 @@ def test_the_release_check_comes_before_planning_a_carry_and_only_for_otherwise_
 
     def plan_carry(a: Pose2D, b: Pose2D):
         events.append(("plan", b))
-        return None  # no way round the ditch
+        # no way round the ditch
 
     out = search_displacement_location(CHAIR, chair, stance, 1.5, object_free=object_free,
                                        robot_free=robot_free_off_the_ditch, corridors=[corridor], budget=BUDGET,

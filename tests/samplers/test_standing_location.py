@@ -14,7 +14,11 @@ import pytest
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
-from envmanip_tamp.samplers.standing_location import grasp_facing, search_standing_location, standing_candidates
+from envmanip_tamp.samplers.standing_location import (
+    grasp_facing,
+    search_standing_location,
+    standing_candidates,
+)
 from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 from tests.conftest import DOMAIN, SCENES

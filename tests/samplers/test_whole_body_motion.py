@@ -164,7 +164,7 @@ def test_reach_over_a_desk_needs_planning_and_avoids_it(robot, world):
     assert free.method == "straight"
     assert any(world.robot_collisions(q) == ["desk"] for q in free.configurations())
 
-    valid = lambda q: not world.robot_collisions(q)  # noqa: E731
+    valid = lambda q: not world.robot_collisions(q)
     outcome = plan_whole_body_motion(robot, DESK_STANCE, start, grasp.configuration(),
                                      valid=valid, rng=rng(), budget=BUDGET)
     assert outcome.ok, str(outcome)
@@ -322,7 +322,7 @@ def test_invalid_start_and_goal_are_reported(robot):
     assert outcome.failure is Failure.JOINT_LIMIT
     assert outcome.detail.startswith("start posture: RARM_JOINT3")
     goal = grasp.configuration()
-    blocked = lambda q: not np.allclose(q, goal)  # noqa: E731  (only the goal collides)
+    blocked = lambda q: not np.allclose(q, goal)
     outcome = plan_whole_body_motion(robot, FREE_STANCE, start, goal, valid=blocked, rng=rng(),
                                      budget=BUDGET)
     assert outcome.failure is Failure.COLLISION
@@ -332,7 +332,7 @@ def test_invalid_start_and_goal_are_reported(robot):
 def test_budget_and_no_path_are_reported(robot, world):
     grasp = grasp_posture(robot, DESK_STANCE, OVER_DESK, world.robot_collisions)
     start = robot.nominal_configuration(DESK_STANCE.as_tuple())
-    valid = lambda q: not world.robot_collisions(q)  # noqa: E731
+    valid = lambda q: not world.robot_collisions(q)
     no_round = plan_whole_body_motion(robot, DESK_STANCE, start, grasp.configuration(),
                                       valid=valid, rng=rng(), budget=Budget(attempts=0, time_s=5.0))
     assert no_round.failure is Failure.BUDGET

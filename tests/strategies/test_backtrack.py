@@ -69,7 +69,7 @@ class _NoSkeleton:
 
 
 def test_running_out_of_levels_is_failed_not_unsolvable(doorway, monkeypatch):
-    import envmanip_tamp.strategies.backtrack as backtrack
+    from envmanip_tamp.strategies import backtrack
 
     monkeypatch.setattr(backtrack, "plan_search", lambda *args, **kwargs: _NoSkeleton())
     monkeypatch.setattr(backtrack, "MAX_LEVEL", 2)
@@ -80,7 +80,7 @@ def test_running_out_of_levels_is_failed_not_unsolvable(doorway, monkeypatch):
 
 
 def test_running_out_of_rounds_is_failed_not_a_timeout(doorway, monkeypatch):
-    import envmanip_tamp.strategies.backtrack as backtrack
+    from envmanip_tamp.strategies import backtrack
 
     monkeypatch.setattr(backtrack, "MAX_ROUNDS", 0)
     result = backtrack.solve_backtrack(doorway, "distance", deadline=time.perf_counter() + 60.0)

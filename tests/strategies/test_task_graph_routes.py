@@ -41,7 +41,7 @@ def reference_routes(graph: nx.DiGraph) -> list[tuple[tuple[str, ...], float]]:
     out = []
     for path in nx.all_simple_paths(graph, START, GOAL):
         if not has_chord(graph, path):
-            out.append((tuple(path[1:-1]), sum(graph.edges[u, v]["distance"] for u, v in zip(path, path[1:]))))
+            out.append((tuple(path[1:-1]), sum(graph.edges[u, v]["distance"] for u, v in itertools.pairwise(path))))
     return sorted(out, key=lambda r: r[1])
 
 
@@ -56,7 +56,7 @@ def test_every_chordless_route_comes_once_in_nondecreasing_cost(seed):
     for objects, cost in found:
         path = [START, *objects, GOAL]
         assert not has_chord(graph, path)
-        assert cost == pytest.approx(sum(graph.edges[u, v]["distance"] for u, v in zip(path, path[1:])))
+        assert cost == pytest.approx(sum(graph.edges[u, v]["distance"] for u, v in itertools.pairwise(path)))
 
 
 @pytest.mark.parametrize("seed", range(6))

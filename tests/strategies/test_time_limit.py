@@ -16,10 +16,9 @@ import time
 
 import pytest
 
-import envmanip_tamp.strategies.refine as refine
-import envmanip_tamp.strategies.task_graph as task_graph
 from envmanip_tamp.planner import solve
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome, SamplerStats
+from envmanip_tamp.strategies import refine, task_graph
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.task_graph import solve_task_graph
 from envmanip_tamp.world.inputs import load_inputs

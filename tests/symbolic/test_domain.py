@@ -26,7 +26,7 @@ def domain(shipped_domain) -> m.Domain:
 
 def readme_pddl_blocks() -> list[str]:
     """The complete domain files shown in domains/README.md (```pddl blocks with a define)."""
-    blocks = re.findall(r"```pddl\n(.*?)```", README.read_text(encoding="utf-8"), re.S)
+    blocks = re.findall(r"```pddl\n(.*?)```", README.read_text(encoding="utf-8"), re.DOTALL)
     return [b for b in blocks if "(define" in b]
 
 
@@ -100,7 +100,7 @@ def test_every_geometric_precondition_is_certified(domain):
 def test_header_table_matches_the_declarations(domain):
     """The table in the domain's header comment is what the declarations say."""
     rows = re.findall(r"^;;;   ([a-z-]+) +\S+ +([a-z-]+) +(V\S*)", DOMAIN_FILE.read_text(),
-                      re.M)
+                      re.MULTILINE)
     assert {p: s for p, s, _ in rows} == {p: s for p, (s, _) in CERTIFIERS.items()}
 
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 import itertools
 
 import pytest
-
 from symbolic_problems import corridor, non_monotone, one_chair, two_routes
 
 from envmanip_tamp.symbolic.costs import COSTS, UnknownCostError, cost_criterion
@@ -241,7 +240,7 @@ class Graph:
 
 
 def test_searches_run_on_any_task_of_the_protocol():
-    cost = lambda edge: edge[2]  # noqa: E731
+    cost = lambda edge: edge[2]
     result = plan_search(Graph(), cost, heuristic=None)
     assert [e[:2] for e in result.plan] == [("a", "c"), ("c", "d")] and result.cost == (1.0, 2.0)
     assert [r.cost for r in iter_plans(Graph(), cost, heuristic=None)] == [(1.0, 2.0),

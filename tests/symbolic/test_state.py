@@ -14,10 +14,15 @@ from envmanip_tamp.symbolic import model as m
 from envmanip_tamp.symbolic import parse_domain
 from envmanip_tamp.symbolic.costs import COSTS
 from envmanip_tamp.symbolic.problem import (
-    make_problem, parse_ground_atom, parse_ground_goal, parse_objects,
+    make_problem,
+    parse_ground_atom,
+    parse_ground_goal,
+    parse_objects,
 )
 from envmanip_tamp.symbolic.relaxed import (
-    HEURISTICS, UnknownHeuristicError, heuristic_for,
+    HEURISTICS,
+    UnknownHeuristicError,
+    heuristic_for,
 )
 from envmanip_tamp.symbolic.search import plan_search
 from envmanip_tamp.symbolic.state import Facts, State, derive, holds
