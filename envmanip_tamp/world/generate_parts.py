@@ -25,7 +25,7 @@ import yaml
 
 from envmanip_tamp.errors import EnvmanipError, InputError
 from envmanip_tamp.resources import geometry_roots
-from envmanip_tamp.world.footprint import Footprint
+from envmanip_tamp.world.footprint import Footprint, separation
 from envmanip_tamp.world.object_types import ObjectType, find_object_type_file, load_object_type
 from envmanip_tamp.world.robot import builtin_robot_path, load_robot_description
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
@@ -216,6 +216,23 @@ def lane(hub: tuple[float, float], to: tuple[float, float], width: float) -> Foo
 
 
 # --- the file -----------------------------------------------------------------------------
+
+
+def clutter_choice(weights: Sequence[tuple[str, float]]) -> tuple[list[str], np.ndarray]:
+    """The clutter type names and their probabilities (the weights normalised)."""
+    names = [n for n, _ in weights]
+    p = np.array([w for _, w in weights], dtype=float)
+    return names, p / p.sum()
+
+
+def clear_of(fp: Footprint, interior: tuple[tuple[float, float], tuple[float, float]], gap: float,
+             others: Sequence[Footprint]) -> bool:
+    """Whether a clutter footprint lies inside a room's ``interior`` and at least ``gap`` (m)
+    from its walls and from each of ``others`` (the keep-clear floor, the clutter placed)."""
+    (x0, y0), (x1, y1) = interior
+    if not fp.inside_rectangle((x0 + gap, y0 + gap), (x1 - gap, y1 - gap), 0.0):
+        return False
+    return all(separation(fp, other) >= gap for other in others)
 
 
 def _number(value: float) -> str:

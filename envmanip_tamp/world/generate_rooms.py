@@ -34,7 +34,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from envmanip_tamp.world.footprint import Footprint, separation
+from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.generate_parts import (
     MASS_RANGES,
     Door,
@@ -43,6 +43,8 @@ from envmanip_tamp.world.generate_parts import (
     Models,
     ParameterError,
     apron,
+    clear_of,
+    clutter_choice,
     draw_mass,
     lane,
     outer_walls,
@@ -395,9 +397,7 @@ def place_clutter(count: int, building: Building, keep: Mapping[int, Sequence[Fo
     Raises:
         GenerationError: ``placement_tries`` poses in a row failed (the rooms are too full).
     """
-    names = [n for n, _ in params.clutter_weights]
-    weights = np.array([w for _, w in params.clutter_weights], dtype=float)
-    weights /= weights.sum()
+    names, weights = clutter_choice(params.clutter_weights)
     placed: dict[int, list[Footprint]] = {room: [] for room in range(building.rooms)}
     counters = dict.fromkeys(names, 0)
     gap = params.object_gap
@@ -407,12 +407,10 @@ def place_clutter(count: int, building: Building, keep: Mapping[int, Sequence[Fo
         shape = models.types[type_name].shape
         for _ in range(params.placement_tries):
             room = int(rng.integers(building.rooms))
-            (x0, y0), (x1, y1) = building.interior(room)
+            (x0, y0), (x1, y1) = interior = building.interior(room)
             pose = Pose2D(rounded(rng.uniform(x0, x1), 3), rounded(rng.uniform(y0, y1), 3), rounded(rng.uniform(-math.pi, math.pi)))
             fp = Footprint.of_shape(shape, pose)
-            if not fp.inside_rectangle((x0 + gap, y0 + gap), (x1 - gap, y1 - gap), 0.0):
-                continue
-            if all(separation(fp, other) >= gap for other in (*keep[room], *placed[room])):
+            if clear_of(fp, interior, gap, (*keep[room], *placed[room])):
                 break
         else:
             raise GenerationError(f"could not place clutter object {k + 1} of {count} ({type_name}) in "

@@ -53,7 +53,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from envmanip_tamp.world.footprint import Footprint, separation
+from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.generate_parts import (
     MASS_RANGES,
     Door,
@@ -62,6 +62,8 @@ from envmanip_tamp.world.generate_parts import (
     Models,
     ParameterError,
     apron,
+    clear_of,
+    clutter_choice,
     draw_mass,
     lane,
     outer_walls,
@@ -355,9 +357,7 @@ def place_clutter(count: int, layout: WallsLayout, keep: Mapping[int, Sequence[F
     Raises:
         GenerationError: ``placement_tries`` poses in a row failed (the floor is too full).
     """
-    names = [n for n, _ in params.clutter_weights]
-    weights = np.array([w for _, w in params.clutter_weights], dtype=float)
-    weights /= weights.sum()
+    names, weights = clutter_choice(params.clutter_weights)
     placed: dict[int, list[Footprint]] = {room: [] for room in range(layout.rooms)}
     counters = dict.fromkeys(names, 0)
     gap, t, (sx, sy) = params.object_gap, layout.wall, layout.size
@@ -370,11 +370,8 @@ def place_clutter(count: int, layout: WallsLayout, keep: Mapping[int, Sequence[F
             pose = Pose2D(round(float(rng.uniform(t, sx - t)), 3), round(float(rng.uniform(t, sy - t)), 3),
                           rounded(rng.uniform(-math.pi, math.pi)))
             room = layout.room_at(pose.x)
-            (x0, y0), (x1, y1) = layout.interior(room)
             fp = Footprint.of_shape(shape, pose)
-            if not fp.inside_rectangle((x0 + gap, y0 + gap), (x1 - gap, y1 - gap), 0.0):
-                continue
-            if all(separation(fp, other) >= gap for other in (*keep[room], *placed[room])):
+            if clear_of(fp, layout.interior(room), gap, (*keep[room], *placed[room])):
                 break
         else:
             raise GenerationError(f"could not place clutter object {k + 1} of {count} ({type_name}) on the "
