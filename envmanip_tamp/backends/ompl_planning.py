@@ -229,7 +229,9 @@ def plan_se2(
             between poses ``a`` and ``b`` (heading turning the short way; ``a`` is known to be
             valid) is valid, checked at least as finely as ``validity_resolution_m``. It
             replaces OMPL's pose-by-pose motion checks (one Python call a motion instead of
-            one a pose) and must agree with ``is_valid``; see `interpolate_se2`.
+            one a pose) and must agree with ``is_valid``; see `interpolate_se2`. With it,
+            every move of the returned path passes ``motion_valid`` (a simplified path that
+            does not is replaced by the planner's own).
 
     Returns:
         An `SE2Plan`; ``plan.path`` is None unless a path was found.
@@ -389,5 +391,16 @@ def _solve(
         result = _path_array(path)
     else:
         result = raw.copy()
+    if batch is not None:
+        # OMPL's partial shortcuts make new states checked pose by pose at OMPL's own sample
+        # points, not by ``motion_valid``: certify the result along its direction, else fall
+        # back to the planner's path (its edges went through ``motion_valid``), else no path
+        def certified(p: np.ndarray) -> bool:
+            return all(batch(tuple(a), tuple(b)) for a, b in zip(p[:-1], p[1:]))
+
+        if not certified(result):
+            result = raw.copy()
+            if not certified(result):
+                return SE2Plan("no path", None, None, -1, info.name, plan_time, simplify_time, count())
     return SE2Plan("exact", result, raw, _nearest_goal(result[-1], goal_array), info.name,
                    plan_time, simplify_time, count())

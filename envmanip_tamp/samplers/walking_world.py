@@ -443,8 +443,15 @@ class WalkingValidity:
         way; ``a`` is assumed valid) is valid, checked at most ``step`` (m, default
         ``resolution``) apart in the SE(2) distance ``|dxy| + radius |dyaw|`` (which bounds how
         far any footprint point moves). Stretches the clearance field certifies free are
-        skipped whole (conservative advancement); the rest is checked pose by pose."""
+        skipped whole (conservative advancement); the rest is checked pose by pose.
+
+        Symmetric: the motion is always sampled from the lexicographically smaller end, so
+        ``motion_valid(a, b) == motion_valid(b, a)`` exactly. Planners check motions in either
+        direction (OMPL's trees and simplifier do), and a path they accept then passes this
+        check along its own direction too."""
         step = self.resolution if step is None else step
+        if tuple(map(float, b)) < tuple(map(float, a)):
+            a, b = b, a
         ax, ay, at, dx, dy, dt, total, use_field = self._segment(a, b)
         if total <= 1e-12:
             return True

@@ -201,6 +201,20 @@ def test_motion_check_agrees_with_a_dense_brute_force_check():
     assert disagree <= 3  # only collisions thinner than the 2 cm step may be missed
 
 
+def test_motion_check_gives_the_same_verdict_in_both_directions():
+    # OMPL checks tree edges and shortcuts in either direction; the path it returns must then
+    # pass the check along its own direction (a direction-dependent sampling once failed that)
+    world = clutter_world(5, 14)
+    validity = WalkingValidity(world)
+    exact = exact_valid(world)
+    verdicts = []
+    for a, b in motion_pairs(exact, np.random.default_rng(5), 300, 1.5):
+        forward = validity.motion_valid(a, b, 0.02)
+        assert validity.motion_valid(b, a, 0.02) == forward
+        verdicts.append(forward)
+    assert 0 < sum(verdicts) < len(verdicts)
+
+
 # --- plan_se2 -----------------------------------------------------------------------------
 
 
