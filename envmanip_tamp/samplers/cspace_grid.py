@@ -194,6 +194,75 @@ def _rasterised_footprint(
 
 
 @dataclass(frozen=True, slots=True, eq=False)
+class Body:
+    """A rigid body on the floor other than the bare walking rectangle: convex ``parts`` in the
+    body's frame (m; the robot's centre at the origin, heading along +x), such as the robot's
+    footprint and the footprint of the object it carries."""
+
+    parts: tuple[Footprint, ...]
+
+    @property
+    def radius(self) -> float:
+        """How far (m) the body reaches from its centre."""
+        reach = 0.0
+        for fp in self.parts:
+            if fp.vertices is None:
+                reach = max(reach, math.hypot(*fp.centre) + float(fp.radius))
+            else:
+                reach = max(reach, float(np.hypot(fp.vertices[:, 0], fp.vertices[:, 1]).max()))
+        return reach
+
+    def turned(self, yaw: float) -> list[Footprint]:
+        """The parts with the body turned by ``yaw`` (rad) about its centre."""
+        turn = Pose2D(0.0, 0.0, yaw)
+        out = []
+        for fp in self.parts:
+            centre = tuple(turn.transform_points(np.array([fp.centre]))[0])
+            if fp.vertices is None:
+                out.append(Footprint(centre, radius=fp.radius))
+            else:
+                out.append(Footprint(centre, turn.transform_points(fp.vertices)))
+        return out
+
+    def kernel(self, spec: GridSpec, h: int, inflate: float, union_over_bin: bool) -> np.ndarray:
+        """The body at heading bin ``h`` (turned through the whole bin, or at its centre
+        heading), inflated by ``inflate`` (m), rasterised around the origin cell. A polygon is
+        inflated with mitred corners (a superset of the rounded inflation `_within` makes:
+        conservative, and exact for ``inflate`` 0), all sampled headings at once."""
+        n = int(math.ceil((self.radius + max(inflate, 0.0) + spec.resolution) / spec.resolution))
+        coords = np.arange(-n, n + 1) * spec.resolution
+        gx, gy = np.meshgrid(coords, coords, indexing="ij")
+        pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+        step = spec.heading_step
+        yaws = h * step + (np.linspace(-step / 2.0, step / 2.0, BIN_SAMPLES) if union_over_bin else np.zeros(1))
+        c, s = np.cos(yaws), np.sin(yaws)
+        rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (A, 2, 2)
+        kernel = np.zeros(gx.size, dtype=bool)
+        for fp in self.parts:
+            centres = rot @ np.asarray(fp.centre, dtype=float)  # (A, 2)
+            if fp.vertices is None:
+                reach = float(fp.radius) + inflate
+                d2 = ((pts[None, :, :] - centres[:, None, :]) ** 2).sum(-1)
+                kernel |= (d2 <= reach * reach).any(axis=0)
+                continue
+            v = fp.vertices @ np.swapaxes(rot, 1, 2)  # (A, K, 2): the vertices turned by each yaw
+            edges = np.roll(v, -1, axis=1) - v
+            normals = np.stack([edges[..., 1], -edges[..., 0]], -1)
+            normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+            offsets = (v * normals).sum(-1) + inflate  # (A, K)
+            # only the points of the part's bounding circle, edge by edge (K small): (A, P) each
+            reach = float(np.hypot(*(fp.vertices - np.asarray(fp.centre)).T).max()) + max(inflate, 0.0)
+            near = np.flatnonzero(((pts - centres.mean(axis=0)) ** 2).sum(-1)
+                                  <= (reach + float(np.ptp(centres, axis=0).max()) + 1e-9) ** 2)
+            px, py = pts[near, 0][None, :], pts[near, 1][None, :]
+            inside = np.ones((len(yaws), near.size), dtype=bool)
+            for k in range(v.shape[1]):
+                inside &= px * normals[:, k, :1] + py * normals[:, k, 1:] <= offsets[:, k:k + 1]
+            kernel[near] |= inside.any(axis=0)
+        return kernel.reshape(gx.shape)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
 class ConfigurationGrid:
     """Free cells ``free[h, ix, iy]`` of the walking configuration space."""
 
@@ -302,9 +371,11 @@ def build_grid(
     clearance: float = 0.0,
     deadline: float | None = None,
     window: tuple[int, int, int, int] | None = None,
+    body: Body | None = None,
 ) -> ConfigurationGrid:
     """The configuration grid of a rectangular ``footprint`` (length, width in m)
-    among ``obstacles``, inside ``spec``'s rectangle.
+    among ``obstacles``, inside ``spec``'s rectangle; with ``body``, of that body instead (the
+    robot and what it carries; ``footprint`` is then ignored).
 
     ``deadline`` (a ``time.perf_counter()`` value, s): checked before each heading bin is
     computed; past it, `envmanip_tamp.samplers.base.TimeLimitReached` is raised (a grid has
@@ -324,8 +395,9 @@ def build_grid(
     (half a cell diagonal plus the footprint's half diagonal times half a bin).
     """
     length, width = footprint
-    obstacle_inflate, foot_inflate, guaranteed = grid_inflation(spec, footprint, mode, clearance)
-    foot_radius = math.hypot(length, width) / 2.0
+    foot_radius = math.hypot(length, width) / 2.0 if body is None else body.radius
+    obstacle_inflate, foot_inflate, guaranteed = grid_inflation(spec, footprint, mode, clearance,
+                                                                radius=foot_radius)
     nx, ny = spec.shape
     i0, i1, j0, j1 = window if window is not None else (0, nx, 0, ny)
     i0, i1, j0, j1 = max(i0, 0), min(i1, nx), max(j0, 0), min(j1, ny)
@@ -344,11 +416,14 @@ def build_grid(
     padded = raster.astype(np.float32)
     free = np.empty((spec.headings, wx, wy), dtype=bool)
     # a rectangle turned by pi is itself: bins h and h + headings/2 are equal
-    half = spec.headings // 2 if spec.headings % 2 == 0 else spec.headings
+    half = spec.headings // 2 if spec.headings % 2 == 0 and body is None else spec.headings
     convolve = _Convolution(padded)
     for h in range(half):
         stop_if_past(deadline, f"building the {mode} configuration grid")
-        kernel = _footprint_kernel(length, width, spec, h, foot_inflate, mode == "conservative")
+        if body is None:
+            kernel = _footprint_kernel(length, width, spec, h, foot_inflate, mode == "conservative")
+        else:
+            kernel = body.kernel(spec, h, foot_inflate, mode == "conservative")
         hits = convolve(kernel[::-1, ::-1])
         free[h] = hits[pad:pad + wx, pad:pad + wy] < 0.5
     if half < spec.headings:
@@ -363,14 +438,15 @@ def build_grid(
 
 
 def grid_inflation(spec: GridSpec, footprint: tuple[float, float], mode: str,
-                   clearance: float = 0.0) -> tuple[float, float, float]:
+                   clearance: float = 0.0, *, radius: float | None = None) -> tuple[float, float, float]:
     """How `build_grid` inflates in ``mode``: the obstacles' inflation (m), the footprint's
     inflation (m), and the clearance (m) the grid then guarantees (conservative: every grid
-    path keeps it) or is complete for (optimistic)."""
+    path keeps it) or is complete for (optimistic). ``radius`` (m): how far the body reaches
+    from its centre, if not the ``footprint`` rectangle's half diagonal."""
     if mode not in GRID_MODES:
         raise ValueError(f"unknown grid mode {mode!r}; known: {', '.join(GRID_MODES)}")
     half_diag = spec.resolution * math.sqrt(2.0) / 2.0
-    foot_radius = math.hypot(*footprint) / 2.0
+    foot_radius = math.hypot(*footprint) / 2.0 if radius is None else float(radius)
     if mode == "conservative":
         # obstacles between cell centres (+half_diag), the sweep of a move to a
         # neighbour (+half_diag), the rotation between sampled headings of a bin

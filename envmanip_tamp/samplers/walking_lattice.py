@@ -452,6 +452,40 @@ def lattice_walk(lattice: IncrementalGrid, present, start: Pose2D, goals: Sequen
     return LatticeResult(None, math.inf, expansions, scope)
 
 
+def grid_path(grid: ConfigurationGrid, start: Pose2D, goals: Sequence[Pose2D], *, joins,
+              heading_weight: float = TURN_WEIGHT, deadline: float | None = None, epsilon: float = EPSILON,
+              max_expansions: int | None = None) -> LatticeResult:
+    """The lattice path from ``start`` to any of ``goals`` on one conservative ``grid`` of any
+    body (a window of the floor: `envmanip_tamp.samplers.cspace_grid.build_grid`), by the search
+    of `lattice_walk` (ends in blocked cells joined by ``joins``; ``max_expansions``: a budget)."""
+    starts = _seeds(grid, start, heading_weight, joins)
+    wx, wy = grid.spec.shape
+    targets: dict[int, tuple[int, float]] = {}
+    sources: dict[tuple[int, int], float] = {}
+    for k, goal in enumerate(goals):
+        for h, ix, iy, cost in _seeds(grid, goal, heading_weight, lambda a, b: joins(b, a)):
+            s = (h * wx + ix) * wy + iy
+            if s not in targets or cost < targets[s][1]:
+                targets[s] = (k, cost)
+            sources[(ix, iy)] = min(cost, sources.get((ix, iy), math.inf))
+    if not starts or not targets:
+        return LatticeResult(None, math.inf, 0, "no lattice cell joins an end")
+    heuristic = _coarse_geodesic(grid.free.any(axis=0), sources, grid.spec.resolution)
+    states, cost, n, stopped, reached = _astar(grid, starts, targets, heuristic, heading_weight, deadline,
+                                               epsilon, max_expansions=max_expansions)
+    if states is None:
+        return LatticeResult(None, math.inf, n, "the window", stopped=stopped)
+    plane = wx * wy
+    poses = [start.as_tuple()]
+    for s in states:
+        h, rest = divmod(s, plane)
+        ix, iy = divmod(rest, wy)
+        p = grid.spec.pose_of(h, ix, iy)
+        poses.append((p.x, p.y, p.yaw))
+    poses.append(goals[reached].as_tuple())
+    return LatticeResult(np.array(poses, dtype=float), cost, n, "the window")
+
+
 def merge_runs(path: np.ndarray) -> np.ndarray:
     """The (N, 3) ``path`` without the waypoints inside runs of equal moves (the same straight
     move repeated): the same motion, fewer waypoints."""

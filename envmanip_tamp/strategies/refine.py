@@ -27,7 +27,6 @@ passed the refinement stops with a ``BUDGET`` failure whose detail starts with
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -35,9 +34,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from envmanip_tamp.backends.ompl_planning import plan_se2
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, ReleaseStep, Step, WalkStep
-from envmanip_tamp.samplers.base import Budget, Failure, Outcome, seconds_left
+from envmanip_tamp.samplers.base import Budget, Failure, Outcome
+from envmanip_tamp.samplers.carry_path import carrying_body, plan_carry_path
 from envmanip_tamp.samplers.corridor import Corridor
 from envmanip_tamp.samplers.displacement_location import (
     CARRY_DETOUR,
@@ -52,7 +51,6 @@ from envmanip_tamp.samplers.walking_path import (
     GoalRegion,
     WalkingPath,
     check_path,
-    densify,
     sample_walking_path,
 )
 from envmanip_tamp.samplers.walking_world import WalkingValidity, disk_reachability
@@ -77,8 +75,6 @@ STRAIGHT_MOTION_BUDGET = MOTION_BUDGET.with_attempts(0)
 """The first tier of reaching: the straight joint motion only, no planning round."""
 MOTION_SETTINGS = replace(MotionSettings(), max_checks=3000)
 """Whole-body motions: RRT-Connect stops after 3000 posture checks."""
-CARRY_CHECKS = 10000
-"""Validity checks for planning one carrying motion that cannot go straight."""
 PRE_GRASP_DISTANCES = (0.08, 0.04, 0.0)
 """Pre-grasp back-offs (m) tried in turn: a hand close to the body may not back off far
 (0: the whole-body motion goes to the grasp posture directly)."""
@@ -338,23 +334,12 @@ def _release_at(ctx: PlanningContext, name: str, grasp_q: np.ndarray, stance: Po
     return None
 
 
-CARRY_PLANNERS = (("rrtconnect", CARRY_CHECKS), ("aorrtc", 4000))
-"""OMPL planners of a carrying motion, in turn: RRT-Connect's first path (cheap), and, if it is
-longer than `CARRY_GOOD` times the straight distance, asymptotically optimal RRT-Connect
-improving its path for a count of checks (RRT-Connect drags an object out of a doorway with a
-detour of up to 2.6x the straight distance; AORRTC's path is within 1.1x on the catalogue); the
-shorter is taken."""
-CARRY_GOOD = 1.3
-"""A carrying path this many times the straight distance (+ 5 cm) needs no better one."""
-CARRY_TIME_S = 10.0
-"""Safety net (s) for planning one carrying motion (it stops on `CARRY_CHECKS`)."""
-
-
 def _plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, a: Pose2D,
                 b: Pose2D, *, deadline: float | None = None) -> list[Pose2D] | None:
     """A base path from ``a`` to ``b`` along which the robot holding ``name`` (which stood
-    at ``source`` when grasped from ``stance``) and the object both stay clear; None if
-    none is found within `CARRY_CHECKS` (or before ``deadline``)."""
+    at ``source`` when grasped from ``stance``) and the object both stay clear
+    (`envmanip_tamp.samplers.carry_path.plan_carry_path`); None if none is found (or before
+    ``deadline``)."""
     if past(deadline):
         return None
     ungrip = relative(stance, source)
@@ -370,42 +355,9 @@ def _plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D,
     (lo_x, lo_y), (hi_x, hi_y) = ctx.scene.bounds
     box = ((max(lo_x, min(a.x, b.x) - reach), max(lo_y, min(a.y, b.y) - reach)),
            (min(hi_x, max(a.x, b.x) + reach), min(hi_y, max(a.y, b.y) + reach)))
-    best: list[Pose2D] | None = None
-    for planner, checks in CARRY_PLANNERS:
-        plan = plan_se2(valid, a.as_tuple(), [b.as_tuple()], box,
-                        time_limit_s=min(CARRY_TIME_S, seconds_left(deadline)), max_checks=checks,
-                        validity_resolution_m=0.01, planner=planner)
-        if plan.path is not None:
-            path = _carry_taut([Pose2D(*row) for row in plan.path], valid)
-            if best is None or _path_length(path) < _path_length(best):
-                best = path
-        if best is not None and _path_length(best) <= CARRY_GOOD * a.distance_to(b) + 0.05:
-            break
-    return best
-
-
-def _path_length(path: Sequence[Pose2D]) -> float:
-    return sum(p.distance_to(q) for p, q in itertools.pairwise(path))
-
-
-def _carry_taut(path: list[Pose2D], valid) -> list[Pose2D]:
-    """A carrying path with the waypoints a straight carry can skip left out: from each kept
-    waypoint, the farthest later one whose straight move ``valid`` holds at every pose of its
-    densification (`densify`: the validator's spacing) is kept next. Never longer; the
-    planner's shortcutting leaves detours that cost a humanoid many steps."""
-    if len(path) <= 2:
-        return path
-    kept = [0]
-    while kept[-1] < len(path) - 1:
-        i = kept[-1]
-        nxt = i + 1
-        for j in range(len(path) - 1, i + 1, -1):
-            dense = densify(np.array([path[i].as_tuple(), path[j].as_tuple()]))
-            if all(valid(float(x), float(y), float(t)) for x, y, t in dense[1:]):
-                nxt = j
-                break
-        kept.append(nxt)
-    return [path[k] for k in kept]
+    body = carrying_body(ctx.scene.robot.footprint, ctx.scene.movable_named(name).type.shape, ungrip)
+    return plan_carry_path(ctx.walking.obstacle_footprints(ignore=(name,)), ctx.scene.bounds, body, a, b, box,
+                           valid, deadline=deadline)
 
 
 def _near(a: Pose2D, b: Pose2D) -> bool:
