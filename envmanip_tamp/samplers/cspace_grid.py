@@ -179,18 +179,7 @@ def _footprint_kernel(
 def _rasterised_footprint(
     length: float, width: float, spec: GridSpec, h: int, inflate: float, union_over_bin: bool
 ) -> np.ndarray:
-    reach = math.hypot(length, width) / 2.0 + max(inflate, 0.0) + spec.resolution
-    n = int(math.ceil(reach / spec.resolution))
-    coords = (np.arange(-n, n + 1)) * spec.resolution
-    gx, gy = np.meshgrid(coords, coords, indexing="ij")
-    pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    kernel = np.zeros(gx.size, dtype=bool)
-    step = spec.heading_step
-    offsets = np.linspace(-step / 2.0, step / 2.0, BIN_SAMPLES) if union_over_bin else (0.0,)
-    for a in offsets:
-        fp = Footprint.rectangle(Pose2D(0.0, 0.0, h * step + a), length, width)
-        kernel |= _within(fp, pts, inflate)
-    return kernel.reshape(gx.shape)
+    return Body((Footprint.rectangle(Pose2D(0.0, 0.0, 0.0), length, width),)).kernel(spec, h, inflate, union_over_bin)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -226,9 +215,8 @@ class Body:
 
     def kernel(self, spec: GridSpec, h: int, inflate: float, union_over_bin: bool) -> np.ndarray:
         """The body at heading bin ``h`` (turned through the whole bin, or at its centre
-        heading), inflated by ``inflate`` (m), rasterised around the origin cell. A polygon is
-        inflated with mitred corners (a superset of the rounded inflation `_within` makes:
-        conservative, and exact for ``inflate`` 0), all sampled headings at once."""
+        heading), inflated by ``inflate`` (m; rounded corners, as `_within`), rasterised around
+        the origin cell: every sampled heading at once."""
         n = int(math.ceil((self.radius + max(inflate, 0.0) + spec.resolution) / spec.resolution))
         coords = np.arange(-n, n + 1) * spec.resolution
         gx, gy = np.meshgrid(coords, coords, indexing="ij")
@@ -245,21 +233,41 @@ class Body:
                 d2 = ((pts[None, :, :] - centres[:, None, :]) ** 2).sum(-1)
                 kernel |= (d2 <= reach * reach).any(axis=0)
                 continue
-            v = fp.vertices @ np.swapaxes(rot, 1, 2)  # (A, K, 2): the vertices turned by each yaw
-            edges = np.roll(v, -1, axis=1) - v
-            normals = np.stack([edges[..., 1], -edges[..., 0]], -1)
-            normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
-            offsets = (v * normals).sum(-1) + inflate  # (A, K)
-            # only the points of the part's bounding circle, edge by edge (K small): (A, P) each
-            reach = float(np.hypot(*(fp.vertices - np.asarray(fp.centre)).T).max()) + max(inflate, 0.0)
-            near = np.flatnonzero(((pts - centres.mean(axis=0)) ** 2).sum(-1)
-                                  <= (reach + float(np.ptp(centres, axis=0).max()) + 1e-9) ** 2)
-            px, py = pts[near, 0][None, :], pts[near, 1][None, :]
-            inside = np.ones((len(yaws), near.size), dtype=bool)
-            for k in range(v.shape[1]):
-                inside &= px * normals[:, k, :1] + py * normals[:, k, 1:] <= offsets[:, k:k + 1]
-            kernel[near] |= inside.any(axis=0)
+            kernel |= _turned_polygon_hits(fp, rot, centres, pts, inflate)
         return kernel.reshape(gx.shape)
+
+
+def _turned_polygon_hits(fp: Footprint, rot: np.ndarray, centres: np.ndarray, pts: np.ndarray,
+                         inflate: float) -> np.ndarray:
+    """Which of the (P, 2) ``pts`` lie within ``inflate`` (m, rounded corners) of the convex
+    polygon ``fp`` turned by any of the (A, 2, 2) rotations ``rot`` (``centres``: its centre
+    turned by each)."""
+    v = fp.vertices @ np.swapaxes(rot, 1, 2)  # (A, K, 2): the vertices turned by each yaw
+    edges = np.roll(v, -1, axis=1) - v
+    normals = np.stack([edges[..., 1], -edges[..., 0]], -1)
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    # only the points of the part's bounding circle (over every yaw)
+    reach = float(np.hypot(*(fp.vertices - np.asarray(fp.centre)).T).max()) + max(inflate, 0.0)
+    near = np.flatnonzero(((pts - centres.mean(axis=0)) ** 2).sum(-1)
+                          <= (reach + float(np.ptp(centres, axis=0).max()) + 1e-9) ** 2)
+    px, py = pts[near, 0][None, :], pts[near, 1][None, :]
+    outside = np.full((len(rot), near.size), -np.inf)
+    for k in range(v.shape[1]):  # signed distance to each edge's line, the largest kept: (A, P)
+        side = (px - v[:, k, :1]) * normals[:, k, :1] + (py - v[:, k, 1:]) * normals[:, k, 1:]
+        np.maximum(outside, side, out=outside)
+    hits = outside <= inflate
+    if inflate > 0.0:
+        # within the mitred inflation but beyond the polygon: the exact distance decides (corners)
+        a, p = np.nonzero(hits & (outside > 0.0))
+        if a.size:
+            q = np.stack([px[0, p], py[0, p]], axis=1)[:, None, :]  # (M, 1, 2)
+            va, ea = v[a], edges[a]  # (M, K, 2)
+            t = np.clip(((q - va) * ea).sum(-1) / (ea * ea).sum(-1), 0.0, 1.0)
+            d = np.linalg.norm(q - (va + t[..., None] * ea), axis=-1).min(axis=1)
+            hits[a, p] = d <= inflate
+    out = np.zeros(len(pts), dtype=bool)
+    out[near] = hits.any(axis=0)
+    return out
 
 
 @dataclass(frozen=True, slots=True, eq=False)
