@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.samplers.base import Budget
 from envmanip_tamp.samplers.corridor import Corridor
 from envmanip_tamp.samplers.displacement_location import search_displacement_location
 from envmanip_tamp.samplers.standing_location import search_standing_location
 from envmanip_tamp.samplers.walking_path import GoalRegion, sample_walking_path
 from envmanip_tamp.samplers.walking_world import FclWalkingWorld
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 
 ROUTES = {"distance": ["brown_box_5", "red_chair_2", "red_chair_3"], "workload": ["blue_trash_box_7", "red_chair_3"]}

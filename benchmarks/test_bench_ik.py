@@ -23,13 +23,9 @@ import pytest
 
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.samplers.base import Budget
-from envmanip_tamp.samplers.reachable_area import (
-    GridSpec,
-    build_reachable_area,
-    load_or_build,
-    load_reachable_area,
-    save_reachable_area,
-)
+from envmanip_tamp.samplers.reach_build import build_reachable_area
+from envmanip_tamp.samplers.reach_map import ReachGrid
+from envmanip_tamp.samplers.reachable_area import load_or_build, load_reachable_area, save_reachable_area
 from envmanip_tamp.samplers.whole_body_ik import (
     HandWorldTarget,
     seed_from_area,
@@ -158,7 +154,7 @@ def test_bench_ik_two_hand_grasp_seeded_from_map(benchmark, robot, area, grasp_t
 
 @pytest.mark.slow
 def test_bench_reachable_area_build(benchmark, robot):
-    grid = GridSpec()
+    grid = ReachGrid()
     area = benchmark.pedantic(build_reachable_area, args=(robot,), kwargs={"grid": grid},
                               rounds=1, iterations=1)
     benchmark.extra_info.update({

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import pytest
 
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.planner import solve
 from envmanip_tamp.strategies.task_graph_model import build_task_graph, routes
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 
 

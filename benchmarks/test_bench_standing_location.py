@@ -15,9 +15,9 @@ import time
 import numpy as np
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.samplers.base import Budget
 from envmanip_tamp.samplers.standing_location import search_standing_location
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 
 

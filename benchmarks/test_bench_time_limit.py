@@ -13,8 +13,8 @@ import time
 
 import pytest
 
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.planner import solve
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 
 

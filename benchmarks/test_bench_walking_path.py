@@ -34,7 +34,9 @@ from envmanip_tamp.plan.walk_bound import (
     inflated_polygon,
     inscribed_radius,
 )
-from envmanip_tamp.samplers.cspace_grid import GridSpec, build_clearance_field, build_grid
+from envmanip_tamp.samplers.clearance import build_clearance_field
+from envmanip_tamp.samplers.cspace_grid import build_grid
+from envmanip_tamp.samplers.floor_raster import GridSpec
 from envmanip_tamp.samplers.walking_path import (
     FclWalkingWorld,
     FootprintWalkingWorld,
@@ -265,7 +267,7 @@ def _compare(benchmark, queries, planner: str, *, repeats: int = 1, warm: bool =
 @pytest.mark.parametrize("planner", PLANNERS)
 def test_bench_compare_planners_paper_lab(benchmark, lab, queries, planner):
     """The paper lab's walks (the two routes and 30 random walks, `queries`) by each planner."""
-    scene, world = lab
+    _scene, world = lab
     _compare(benchmark, [(world, start, goal, ignore) for start, goal, ignore in queries], planner)
 
 

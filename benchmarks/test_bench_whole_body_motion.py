@@ -27,8 +27,8 @@ from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.ompl_planning import seed_ompl
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.samplers.base import Budget
-from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget, solve_grasp_posture
 from envmanip_tamp.samplers.motion_phases import reach_motion
+from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget, solve_grasp_posture
 from envmanip_tamp.samplers.whole_body_motion import plan_whole_body_motion
 from envmanip_tamp.world.scene import load_scene
 from envmanip_tamp.world.shapes import Pose2D

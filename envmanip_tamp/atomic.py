@@ -36,6 +36,18 @@ def _temp_path(path: Path) -> Path:
     raise FileExistsError(f"no free temporary name next to {path}")
 
 
+def check_writable(folder: Path | str) -> None:
+    """Prove that files can be created in ``folder`` by creating and removing one.
+
+    Permission bits alone do not tell (root ignores them; a read-only mount or a full
+    quota does not show in them), so this tries what `write_atomic` will do.
+
+    Raises:
+        OSError: the folder does not exist, is not a folder, or refuses new files.
+    """
+    _remove_quietly(_temp_path(Path(folder) / "probe"))
+
+
 def _fsync_file(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:

@@ -8,19 +8,23 @@ on stderr and exits 2, with nothing written; ``--debug`` shows tracebacks instea
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from envmanip_tamp import __version__
+from envmanip_tamp.atomic import check_writable
 from envmanip_tamp.errors import EnvmanipError, InputError
 from envmanip_tamp.resources import shipped_root
 
 EXIT_OK = 0
 EXIT_NO_PLAN = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 log = logging.getLogger("envmanip_tamp")
 
@@ -30,7 +34,7 @@ def _default_domain() -> Path:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from envmanip_tamp.world.inputs import load_inputs
+    from envmanip_tamp.inputs import load_inputs
 
     inputs = load_inputs(Path(args.domain), Path(args.scene))
     print(inputs.summary())
@@ -49,14 +53,48 @@ def _output(path: str | None, field: str, suffix: str) -> Path | None:
         raise InputError.at(out, f"the output must be a {suffix} file", field=field, expected=f"a path ending in {suffix}")
     if not out.parent.is_dir():
         raise InputError.at(out, "output folder does not exist", field=field, expected="an existing folder")
+    if out.is_dir():
+        raise InputError.at(out, "is a folder", field=field, expected=f"a file path ending in {suffix}")
+    try:
+        check_writable(out.parent)
+    except OSError as exc:
+        raise InputError.at(out, f"cannot write in its folder: {exc.strerror or exc}", field=field,
+                            expected="a folder where files can be created") from None
     return out
 
 
+def _write_output(write: Callable[[], None], out: Path, field: str) -> None:
+    """Run ``write`` (an atomic write of ``out``); a failure such as a full disk becomes an
+    `InputError` (the atomic write has left no partial or temporary file)."""
+    try:
+        write()
+    except OSError as exc:
+        raise InputError.at(out, f"could not write the file: {exc.strerror or exc}", field=field,
+                            expected="free space and a writable folder") from None
+
+
+def _interrupted_plan(args: argparse.Namespace, inputs, started: float):
+    """The plan file of a run stopped by Ctrl-C: status ``interrupted``, no steps."""
+    from envmanip_tamp.plan.model import Metrics, Plan
+    from envmanip_tamp.world.yamlio import NAME_PATTERN
+
+    elapsed = time.perf_counter() - started
+    if inputs is not None:
+        scene, domain, phase = inputs.scene.name, inputs.domain.name, "while planning"
+    else:
+        stem = Path(args.scene).stem
+        scene, domain = (stem if NAME_PATTERN.match(stem) else "unknown"), Path(args.domain).stem or "unknown"
+        phase = "before planning began"
+    return Plan(status="interrupted", reason=f"interrupted by the user (Ctrl-C) {phase}, after {elapsed:.2f} s",
+                scene=scene, domain=domain, strategy=args.strategy, cost=args.cost, seed=args.seed,
+                metrics=Metrics(planning_time_s=elapsed))
+
+
 def _cmd_solve(args: argparse.Namespace) -> int:
-    from envmanip_tamp.plan.io import write_plan
-    from envmanip_tamp.plan.render import render_top_down
+    from envmanip_tamp.inputs import load_inputs
+    from envmanip_tamp.plan.writer import write_plan
     from envmanip_tamp.planner import solve
-    from envmanip_tamp.world.inputs import load_inputs
+    from envmanip_tamp.render import render_top_down
 
     started = time.perf_counter()  # the time limit bounds the whole run, reading the inputs included
     plan_out = _output(args.output, "-o", ".json")
@@ -64,9 +102,20 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError.at("--time-limit", f"not a positive number of seconds: {args.time_limit}",
                             expected="a time limit > 0 s")
-    inputs = load_inputs(Path(args.domain), Path(args.scene))
-    plan = solve(inputs, strategy=args.strategy, cost=args.cost, seed=args.seed, time_limit_s=args.time_limit,
-                 progress=_progress_bar("reachable area"), walk_planner=args.walk_planner, started=started)
+    inputs = None
+    try:
+        if getattr(args, "interrupted_at_start", False):
+            raise KeyboardInterrupt
+        inputs = load_inputs(Path(args.domain), Path(args.scene))
+        plan = solve(inputs, strategy=args.strategy, cost=args.cost, seed=args.seed,
+                     time_limit_s=args.time_limit, progress=_progress_bar("reachable area"),
+                     walk_planner=args.walk_planner, started=started)
+    except KeyboardInterrupt:
+        if plan_out is None:
+            raise
+        interrupted = _interrupted_plan(args, inputs, started)
+        _write_output(lambda: write_plan(interrupted, plan_out), plan_out, "-o")
+        raise KeyboardInterrupt(f"wrote {plan_out} (status interrupted)") from None
     m = plan.metrics
     print(f"{plan.status}: scene '{plan.scene}', strategy {plan.strategy}, cost {plan.cost}, seed {plan.seed}")
     if plan.status == "solved":
@@ -77,10 +126,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"  reason: {plan.reason}")
     print(f"  planning time {m.planning_time_s:.2f} s, sampler calls {sum(m.sampler_calls.values())}")
     if plan_out is not None:
-        write_plan(plan, plan_out)
+        _write_output(lambda: write_plan(plan, plan_out), plan_out, "-o")
         print(f"wrote {plan_out}")
     if picture is not None:
-        render_top_down(inputs.scene, picture, plan=plan if plan.status == "solved" else None)
+        _write_output(lambda: render_top_down(inputs.scene, picture, plan=plan if plan.status == "solved" else None),
+                      picture, "--render")
         print(f"wrote {picture}")
     return EXIT_OK if plan.status == "solved" else EXIT_NO_PLAN  # unsolvable, failed, timeout: 1
 
@@ -94,9 +144,9 @@ def _walk_efficiency(m) -> str:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from envmanip_tamp.plan.io import read_plan
-    from envmanip_tamp.plan.render import render_3d, render_top_down
-    from envmanip_tamp.world.inputs import load_inputs
+    from envmanip_tamp.inputs import load_inputs
+    from envmanip_tamp.plan.reader import read_plan
+    from envmanip_tamp.render import render_3d, render_top_down
 
     out = Path(args.output)
     if out.suffix.lower() != ".png":
@@ -142,9 +192,9 @@ def _progress_bar(label: str):
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from envmanip_tamp.plan.io import read_plan
-    from envmanip_tamp.plan.validate import validate_plan
-    from envmanip_tamp.world.inputs import load_inputs
+    from envmanip_tamp.inputs import load_inputs
+    from envmanip_tamp.plan.reader import read_plan
+    from envmanip_tamp.validation import validate_plan
 
     inputs = load_inputs(Path(args.domain), Path(args.scene))
     plan = read_plan(Path(args.plan))
@@ -342,9 +392,51 @@ def _configure_logging(args: argparse.Namespace) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run the command line; returns the exit status (130 after Ctrl-C, whenever it comes)."""
+    try:
+        return _run(argv)
+    except KeyboardInterrupt as stop:
+        note = f": {stop.args[0]}" if stop.args else ""
+        print(f"interrupted (Ctrl-C){note}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _out_of_memory(args: argparse.Namespace, exc: MemoryError) -> str:
+    """The one line for a run that ran out of memory: what ran out, and what to change."""
+    what = " ".join(str(exc).split()) or "an allocation failed"
+    where = getattr(args, "scene", None) or getattr(args, "plan", None) or "envmanip"
+    return (f"error: {where}: out of memory during '{args.command}': {what} (expected a smaller floor "
+            "(the scene's 'bounds'), a coarser planning grid, or more free memory)")
+
+
+@contextlib.contextmanager
+def _interrupts_deferred() -> Iterator[list[int]]:
+    """Hold SIGINT back during the block; the list yielded gets an entry if one came.
+
+    The start-up imports take a second or two: a Ctrl-C then is acted on once the
+    arguments are parsed, so that `solve -o` can still write its ``interrupted`` plan.
+    Outside the main thread (where handlers cannot be set) nothing is deferred.
+    """
+    pending: list[int] = []
+    try:
+        previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
+    except ValueError:
+        yield pending
+        return
+    try:
+        yield pending
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    """`main` without its Ctrl-C handling."""
+    with _interrupts_deferred() as pending:  # start-up: Ctrl-C waits until the arguments are known
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    args.interrupted_at_start = bool(pending)
+    if pending and args.command != "solve":
+        raise KeyboardInterrupt
     if getattr(args, "domain", "unset") is None:
         args.domain = str(_default_domain())
     _configure_logging(args)
@@ -361,6 +453,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except MemoryError as exc:  # numpy's _ArrayMemoryError too: a problem too large for this machine
+        if args.debug:
+            raise
+        print(_out_of_memory(args, exc), file=sys.stderr)
+        return EXIT_BAD_INPUT

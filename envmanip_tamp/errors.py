@@ -14,11 +14,22 @@ class EnvmanipError(Exception):
     """Root of every exception this package raises on purpose."""
 
 
+_CONTROL = {c: f"\\x{c:02x}" for c in (*range(0x20), 0x7F)} | {ord("\n"): "\\n", ord("\r"): "\\r",
+                                                                ord("\t"): "\\t"}
+"""Control characters as escapes: a value quoted from a file cannot break a problem's line."""
+
+
+def one_line(text: str) -> str:
+    """``text`` with line breaks and other control characters escaped (``\\n``, ``\\x1f``)."""
+    return text.translate(_CONTROL)
+
+
 @dataclass(frozen=True, slots=True)
-class Problem:
+class InputProblem:
     """One thing wrong with an input file.
 
-    Rendered as ``FILE[:LINE]: [FIELD: ]what (expected ...)``.
+    Rendered as ``FILE[:LINE]: [FIELD: ]what (expected ...)``, always on one line: control
+    characters quoted from the file (a name holding a line break) are shown escaped.
     """
 
     file: str
@@ -35,7 +46,7 @@ class Problem:
         text += self.what
         if self.expected:
             text += f" (expected {self.expected})"
-        return text
+        return one_line(text)
 
 
 class InputError(EnvmanipError):
@@ -44,9 +55,9 @@ class InputError(EnvmanipError):
     The CLI prints ``error: <problem>`` for each and exits with status 2.
     """
 
-    def __init__(self, problems: Problem | list[Problem]):
-        self.problems: tuple[Problem, ...] = (
-            (problems,) if isinstance(problems, Problem) else tuple(problems)
+    def __init__(self, problems: InputProblem | list[InputProblem]):
+        self.problems: tuple[InputProblem, ...] = (
+            (problems,) if isinstance(problems, InputProblem) else tuple(problems)
         )
         if not self.problems:
             raise ValueError("InputError needs at least one problem")
@@ -63,4 +74,4 @@ class InputError(EnvmanipError):
         expected: str | None = None,
     ) -> InputError:
         """Build an error with a single problem."""
-        return cls(Problem(str(file), what, line, field, expected))
+        return cls(InputProblem(str(file), what, line, field, expected))

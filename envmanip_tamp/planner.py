@@ -14,21 +14,18 @@ from dataclasses import replace
 
 from envmanip_tamp.backends.ompl_planning import seed_ompl
 from envmanip_tamp.errors import EnvmanipError
+from envmanip_tamp.inputs import Inputs
 from envmanip_tamp.plan.model import Metrics, Plan
 from envmanip_tamp.plan.walk_bound import walk_efficiency
 from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import strategy as strategy_named
-from envmanip_tamp.world.inputs import Inputs
+from envmanip_tamp.symbolic.costs import COSTS, cost_criterion
 
 log = logging.getLogger(__name__)
 
-COST_VALUES = {
-    "distance": lambda walk, workload, count: walk,
-    "workload": lambda walk, workload, count: workload,
-    "objects": lambda walk, workload, count: float(count),
-}
-"""The plan's ``metrics.cost`` under each criterion (the first of its lexicographic terms)."""
+COST_VALUES = COSTS
+"""The cost criteria by name (`envmanip_tamp.symbolic.costs.COSTS`)."""
 
 
 class InvalidPlanError(EnvmanipError):
@@ -47,7 +44,7 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
 
     Args:
         strategy: a name in `envmanip_tamp.strategies.registry.STRATEGIES`.
-        cost: a name in ``COST_VALUES``.
+        cost: a name in `envmanip_tamp.symbolic.costs.COSTS`.
         seed: seeds the run's random generator and OMPL (once per process).
         time_limit_s: wall-clock seconds for planning (building the world included).
         walk_planner: a name of `envmanip_tamp.samplers.walking_path.walk_planners`.
@@ -55,7 +52,7 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
             passes its own start, so that reading the inputs counts too); default: now. The
             deadline is ``started + time_limit_s``.
     """
-    from envmanip_tamp.plan.validate import validate_plan
+    from envmanip_tamp.validation import validate_plan
 
     if walk_planner not in walk_planners():
         raise EnvmanipError(f"unknown walking planner {walk_planner!r}; known: {', '.join(walk_planners())}")
@@ -64,21 +61,21 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
     seed_ompl(seed)
     search = strategy_named(strategy)
     scene = inputs.scene
-    ctx = PlanningContext.build(scene, seed=seed, domain=inputs.domain, progress=progress, walk_planner=walk_planner)
-    common = dict(scene=scene.name, domain=inputs.domain.name, strategy=strategy, cost=cost, seed=seed,
-                  joint_names=tuple(ctx.robot.joint_names))
+    common = {"scene": scene.name, "domain": inputs.domain.name, "strategy": strategy, "cost": cost, "seed": seed}
     passed: list[object] = []
 
-    def check_plan(refinement) -> object | None:
+    def check_plan(refinement, robot) -> object | None:
         """The first violation of the plan a refinement makes, or None (remembered)."""
         candidate = Plan(status="solved", displaced=refinement.displaced, steps=refinement.steps,
-                         metrics=Metrics(), **common)
-        violation = validate_plan(candidate, scene, robot=ctx.robot)
+                         metrics=Metrics(), **{**common, "joint_names": tuple(robot.joint_names)})
+        violation = validate_plan(candidate, scene, robot=robot)
         if violation is None:
             passed.append(refinement)
         return violation
 
-    ctx.check_plan = check_plan
+    ctx = PlanningContext.build(scene, seed=seed, domain=inputs.domain, progress=progress, walk_planner=walk_planner,
+                                validator=check_plan)
+    common["joint_names"] = tuple(ctx.robot.joint_names)
     try:
         result = search(ctx, cost, deadline=deadline)
         elapsed = time.perf_counter() - started
@@ -90,7 +87,8 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
                         **common)
         r = result.refinement
         plan = Plan(status="solved", displaced=r.displaced, steps=r.steps,
-                    metrics=Metrics(cost=COST_VALUES[cost](r.walk_distance, r.workload, len(r.displaced)),
+                    metrics=Metrics(cost=cost_criterion(cost).plan_cost({"walk-distance": r.walk_distance, "workload": r.workload,
+                                                                           "displacements": len(r.displaced)}),
                                     walk_distance=r.walk_distance, workload=r.workload,
                                     planning_time_s=elapsed, sampler_calls=ctx.stats.calls(),
                                     sampler_successes={n: c.successes

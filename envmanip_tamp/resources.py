@@ -14,8 +14,6 @@ import sys
 from functools import cache
 from pathlib import Path
 
-DATA_FOLDERS = ("domains", "geometry", "scenes")
-
 
 @cache
 def shipped_root() -> Path:

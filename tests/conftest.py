@@ -47,14 +47,15 @@ def pytest_configure(config: pytest.Config) -> None:
 def pytest_sessionfinish(session: pytest.Session) -> None:
     """Fail the run if something built the built-in robot's map (30 s a process): the shipped
     map was stale or not found."""
-    from envmanip_tamp.samplers.reachable_area import GridSpec, cache_path
+    from envmanip_tamp.samplers.reach_map import ReachGrid
+    from envmanip_tamp.samplers.reachable_area import cache_path
     from envmanip_tamp.world.robot import load_robot_description
 
     if _CACHE not in session.config.stash:
         return
     folder, _ = session.config.stash[_CACHE]
     description = load_robot_description(GEOMETRY / "robots" / "hrp2.yaml", allowed_roots=[GEOMETRY])
-    built = cache_path(description, GridSpec(), folder)
+    built = cache_path(description, ReachGrid(), folder)
     if built.exists():
         reporter = session.config.pluginmanager.get_plugin("terminalreporter")
         if reporter is not None:

@@ -10,9 +10,10 @@ from functools import cache
 import pytest
 import yaml
 
-from envmanip_tamp.samplers.cspace_grid import GridSpec, build_grid
+from envmanip_tamp.inputs import load_inputs
+from envmanip_tamp.samplers.cspace_grid import build_grid
+from envmanip_tamp.samplers.floor_raster import GridSpec
 from envmanip_tamp.world.footprint import Footprint
-from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Pose2D
 from tests.conftest import DOMAIN, REPO, SCENES
 

@@ -51,6 +51,7 @@ def test_bad_domain_gives_file_and_line(tmp_path):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow  # a dozen subprocess runs: in .ci/run's second step
 def test_missing_files_and_usage_errors_exit_2(tmp_path):
     assert run_cli("check", str(DOMAIN), str(tmp_path / "none.yaml")).returncode == 2
     assert run_cli("check", str(tmp_path / "none.pddl"), str(FIXTURE_SCENE)).returncode == 2
@@ -147,6 +148,7 @@ def test_a_solved_plan_prints_its_walk_efficiency_and_worst_walk(monkeypatch, ca
     assert ", walk efficiency 1.04 (worst walk 1.12)\n" in out
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_solve_records_the_walk_efficiency_of_the_plan_it_makes(tmp_path):
     from envmanip_tamp.plan import read_plan
 

@@ -26,7 +26,7 @@ import pytest
 
 from tests.conftest import DOMAIN, REPO
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.long
 
 MAKE_CORPUS = REPO / "tools" / "make_corpus.py"
 COUNT = 50
@@ -133,9 +133,9 @@ def test_the_corpus_holds_both_families_in_the_object_range(corpus):
 
 
 def test_every_run_has_a_row_and_every_solved_plan_validates(corpus, bench):
-    from envmanip_tamp.plan.io import read_plan
-    from envmanip_tamp.plan.validate import validate_plan
-    from envmanip_tamp.world.inputs import load_inputs
+    from envmanip_tamp.inputs import load_inputs
+    from envmanip_tamp.plan.reader import read_plan
+    from envmanip_tamp.validation import validate_plan
 
     (_, index), (out, rows) = corpus, bench
     assert sorted((r["scene"], r["strategy"]) for r in rows) == sorted(

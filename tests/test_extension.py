@@ -11,7 +11,7 @@ import pytest
 
 from envmanip_tamp.cli import main
 from envmanip_tamp.errors import InputError
-from envmanip_tamp.world.inputs import load_inputs
+from envmanip_tamp.inputs import load_inputs
 from tests.conftest import DOMAIN
 
 STOOL_DOMAIN = """\

@@ -50,6 +50,7 @@ def fresh_copy(dest: Path) -> Path:
     return dest
 
 
+@pytest.mark.slow  # a fresh venv and install: about 45 s
 @pytest.mark.skipif(shutil.which("python3") is None, reason="needs python3 on PATH")
 def test_first_quick_start_command_runs_on_a_fresh_copy(tmp_path):
     work = fresh_copy(tmp_path / "clone")

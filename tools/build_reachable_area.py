@@ -31,13 +31,11 @@ from pathlib import Path
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.resources import shipped_geometry
+from envmanip_tamp.samplers.reach_build import build_reachable_area, mirror_joints
+from envmanip_tamp.samplers.reach_map import ReachGrid, cache_key
 from envmanip_tamp.samplers.reachable_area import (
-    GridSpec,
-    build_reachable_area,
-    cache_key,
     cache_path,
     load_reachable_area,
-    mirror_joints,
     save_reachable_area,
     shipped_path,
 )
@@ -77,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="write the map beside the robot description, where the planner finds "
                              "it without a cache (how the built-in robots ship theirs)")
     args = parser.parse_args(argv)
-    if args.ship and args.step != GridSpec().step:
+    if args.ship and args.step != ReachGrid().step:
         parser.error("--ship writes the map of the planner's grid: drop --step")
 
     path = builtin_robot_path(args.robot, [shipped_geometry()]) or Path(args.robot)
@@ -87,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         for problem in exc.problems:
             print(f"error: {problem}", file=sys.stderr)
         return 2
-    grid = GridSpec(step=args.step)
+    grid = ReachGrid(step=args.step)
     key = cache_key(description, grid)
     cached = cache_path(description, grid, args.cache_dir)
     target = shipped_path(description) if args.ship else cached

@@ -116,3 +116,67 @@ def _orthonormal_complement(a: np.ndarray) -> np.ndarray:
     u = _cross(a, helper)
     u /= math.sqrt(float(u @ u))
     return np.stack([u, _cross(a, u)], axis=1)
+
+
+# --- walking tasks: the centre of mass on a target, the base upright -------------------------
+
+@dataclass(frozen=True, slots=True)
+class ComTask:
+    """The centre of mass on a target (a cost of the IK, as a hand task is).
+
+    position: target, world, m: (x, y) leaves the height free, (x, y, z) sets it too.
+    weight: cost per m^2. tolerance: distance (m) accepted. Used by the walking motion
+    (:mod:`envmanip_tamp.walking.motion`), which follows the walking pattern's CoM.
+    """
+
+    position: tuple[float, ...]
+    weight: float = 1.0
+    tolerance: float = 0.002
+
+    def __post_init__(self) -> None:
+        if len(self.position) not in (2, 3):
+            raise ValueError(f"a CoM target has 2 or 3 coordinates, got {self.position}")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class BaseOrientationTask:
+    """The free-flyer body's orientation pulled towards ``rotation`` (3, 3), world: a soft
+    cost of ``weight`` per rad^2, neither a tolerance nor part of the merit (it resolves the
+    redundancy of feet plus CoM, e.g. keeping the waist upright while walking)."""
+
+    rotation: np.ndarray
+    weight: float = 0.01
+
+
+def com_rows(kin: Kinematics, task: ComTask, variables: np.ndarray,
+             max_error: float = math.inf) -> tuple[np.ndarray, np.ndarray, float]:
+    """The CoM task's rows ``(J (k, n), e (k,), distance)`` over ``variables``: the cost is
+    ``|J dq + e|^2`` with ``e`` the CoM minus its target (m), clipped to ``max_error`` in
+    length; distance: the unclipped error's length, m."""
+    k = len(task.position)
+    error = kin.com[:k] - np.asarray(task.position, dtype=float)
+    distance = math.sqrt(float(error @ error))
+    if distance > max_error:
+        error = error * (max_error / distance)
+    return kin.com_jacobian[:k][:, variables], error, distance
+
+
+def base_orientation_rows(q: np.ndarray, task: BaseOrientationTask,
+                          variables: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The base orientation rows ``(J (3, n), e (3,))`` over ``variables`` (whose first six
+    are the free flyer's): cost ``|J dq + e|^2``, ``e = log3(R R*^T)`` the base rotation
+    error (world rotation vector, rad). The base's angular velocity entries are in its own
+    frame, so the world rows are ``R`` on them."""
+    x, y, z, w = (float(v) for v in q[3:7])
+    rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+    jacobian = np.zeros((3, len(variables)))
+    jacobian[:, 3:6] = rotation
+    return jacobian, pin.log3(rotation @ np.asarray(task.rotation).T)
+
+
+def level_pose(position: Sequence[float], yaw: float) -> pin.SE3:
+    """A level frame (z axis up) at ``position`` (world, m) turned by ``yaw`` (rad) about z:
+    the pose of a flat sole, for :class:`~envmanip_tamp.backends.ik_problem.IkProblem`."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return pin.SE3(rotation, np.asarray(position, dtype=float))

@@ -23,8 +23,8 @@ OMPL's console output is switched off (the library never prints); statuses are r
 
 from __future__ import annotations
 
+import itertools
 import logging
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -33,6 +33,8 @@ import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
+
+from envmanip_tamp.world.se2 import wrap_angle
 
 _LOG = logging.getLogger(__name__)
 
@@ -179,13 +181,9 @@ def _path_array(path: og.PathGeometric) -> np.ndarray:
     return np.array([[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()], dtype=float)
 
 
-def _wrap(yaw: float) -> float:
-    return (float(yaw) + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def _nearest_goal(end: np.ndarray, goals: np.ndarray) -> int:
     d = np.hypot(goals[:, 0] - end[0], goals[:, 1] - end[1])
-    dyaw = np.abs((goals[:, 2] - end[2] + math.pi) % (2 * math.pi) - math.pi)
+    dyaw = np.abs(wrap_angle(goals[:, 2] - end[2]))
     return int(np.argmin(d + dyaw))
 
 
@@ -229,7 +227,7 @@ def plan_se2(
             between poses ``a`` and ``b`` (heading turning the short way; ``a`` is known to be
             valid) is valid, checked at least as finely as ``validity_resolution_m``. It
             replaces OMPL's pose-by-pose motion checks (one Python call a motion instead of
-            one a pose) and must agree with ``is_valid``; see `interpolate_se2`. With it,
+            one a pose) and must agree with ``is_valid``; see `envmanip_tamp.world.se2.interpolate_se2`. With it,
             every move of the returned path passes ``motion_valid`` (a simplified path that
             does not is replaced by the planner's own).
 
@@ -241,11 +239,11 @@ def plan_se2(
         raise ValueError(f"unknown path simplification {simplify!r}; known: {', '.join(SIMPLIFIERS)}")
     if validity_resolution_m <= 0 or heading_weight_m <= 0:
         raise ValueError("validity_resolution_m and heading_weight_m must be > 0")
-    goal_array = np.array([[float(g[0]), float(g[1]), _wrap(g[2])] for g in goals], dtype=float)
+    goal_array = np.array([[float(g[0]), float(g[1]), wrap_angle(g[2])] for g in goals], dtype=float)
     goal_array = goal_array.reshape(-1, 3)
     if len(goal_array) == 0:
         raise ValueError("plan_se2 needs at least one goal pose")
-    sx, sy, syaw = float(start[0]), float(start[1]), _wrap(start[2])
+    sx, sy, syaw = float(start[0]), float(start[1]), wrap_angle(start[2])
     checks = 0
     motions = 0
 
@@ -284,22 +282,6 @@ class _CallableMotionValidator(ob.MotionValidator):
 
     def checkMotion(self, a: ob.State, b: ob.State) -> bool:
         return self._motion_valid((a.getX(), a.getY(), a.getYaw()), (b.getX(), b.getY(), b.getYaw()))
-
-
-def interpolate_se2(a: Sequence[float], b: Sequence[float], resolution: float,
-                    heading_weight: float) -> np.ndarray:
-    """The (n, 3) poses of the straight SE(2) motion from ``a`` to ``b`` (heading turning the
-    short way), ``a`` excluded and ``b`` included, ``n = ceil(distance / resolution)`` (at
-    least 1) with ``distance = |dxy| + heading_weight |dyaw|`` (m). Yaw is in [-pi, pi)."""
-    dx, dy = float(b[0]) - float(a[0]), float(b[1]) - float(a[1])
-    dyaw = _wrap(float(b[2]) - float(a[2]))
-    n = max(1, math.ceil((math.hypot(dx, dy) + heading_weight * abs(dyaw)) / resolution - 1e-9))
-    t = np.arange(1, n + 1, dtype=float) / n
-    out = np.empty((n, 3))
-    out[:, 0] = float(a[0]) + t * dx
-    out[:, 1] = float(a[1]) + t * dy
-    out[:, 2] = (float(a[2]) + t * dyaw + math.pi) % (2.0 * math.pi) - math.pi
-    return out
 
 
 def solve_within(planner: ob.Planner, count: Callable[[], int], time_limit_s: float,
@@ -396,7 +378,7 @@ def _solve(
         # points, not by ``motion_valid``: certify the result along its direction, else fall
         # back to the planner's path (its edges went through ``motion_valid``), else no path
         def certified(p: np.ndarray) -> bool:
-            return all(batch(tuple(a), tuple(b)) for a, b in zip(p[:-1], p[1:]))
+            return all(batch(tuple(a), tuple(b)) for a, b in itertools.pairwise(p))
 
         if not certified(result):
             result = raw.copy()

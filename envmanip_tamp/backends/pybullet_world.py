@@ -26,11 +26,13 @@ import contextlib
 import math
 from collections.abc import Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Self
 
 import numpy as np
 
 from envmanip_tamp.backends import BOUNDS, FLOOR, ROBOT
 from envmanip_tamp.backends.bullet_client import BulletClient, connect, pybullet, quiet, shape_arrays
+from envmanip_tamp.backends.bullet_queries import camera_image, self_collision_pairs
 from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D, Primitive, Shape
@@ -205,39 +207,11 @@ class PyBulletWorld:
         self._collision_links = [i for i in self._link_names if c.getCollisionShapeData(robot, i)]
         self.set_robot_joints(desc.nominal_posture)
         self.set_robot_base(Pose2D(0.0, 0.0))
-        self._self_pairs = self._self_collision_pairs(parents)
+        self._self_pairs = self_collision_pairs(c, robot, self._collision_links, parents, self.tolerance)
         row = {link: k for k, link in enumerate(self._collision_links)}
         self._self_rows = (np.array([row[a] for a, _ in self._self_pairs], dtype=int),
                            np.array([row[b] for _, b in self._self_pairs], dtype=int))
         self.set_robot_base(self.scene.start)
-
-    def _self_collision_pairs(self, parents: Mapping[int, int]) -> list[tuple[int, int]]:
-        """Link pairs checked for self-collision: not adjacent, not touching in the nominal posture.
-
-        Links without collision geometry are skipped over, so two links joined through them
-        (a hip's three joints) are adjacent.
-        """
-        with_geometry = set(self._collision_links)
-
-        def solid_parent(link: int) -> int | None:
-            parent = parents.get(link)
-            while parent is not None and parent not in with_geometry:
-                parent = parents.get(parent)
-            return parent
-
-        adjacent = {frozenset((link, solid_parent(link))) for link in self._collision_links
-                    if solid_parent(link) is not None}
-        pairs = []
-        links = sorted(with_geometry)
-        for i, a in enumerate(links):
-            for b in links[i + 1:]:
-                if frozenset((a, b)) in adjacent:
-                    continue
-                points = self._client.getClosestPoints(self._robot, self._robot, self.tolerance,
-                                                       linkIndexA=a, linkIndexB=b)
-                if not points:
-                    pairs.append((a, b))
-        return pairs
 
     # --- lifetime ---------------------------------------------------------------------------
 
@@ -253,7 +227,7 @@ class PyBulletWorld:
             with contextlib.suppress(pybullet.error):
                 self._client.disconnect()
 
-    def __enter__(self) -> PyBulletWorld:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -398,7 +372,7 @@ class PyBulletWorld:
 
     def self_collisions(self) -> list[Contact]:
         """Pairs of robot links in collision, apart from adjacent links and pairs that touch
-        in the nominal posture (see `_self_collision_pairs`)."""
+        in the nominal posture (see `envmanip_tamp.backends.bullet_queries.self_collision_pairs`)."""
         c = self._client
         boxes = self._link_aabbs()
         rows_a, rows_b = self._self_rows
@@ -500,17 +474,5 @@ class PyBulletWorld:
             yaw: camera heading about +z (rad), pitch: elevation (rad, negative looks down).
             fov: vertical field of view (rad).
         """
-        c = self._client
-        (xmin, ymin), (xmax, ymax) = self.scene.bounds
-        if target is None:
-            target = ((xmin + xmax) / 2.0, (ymin + ymax) / 2.0, 0.3)
-        if distance is None:
-            half = 0.5 * math.hypot(xmax - xmin, ymax - ymin)
-            distance = 1.1 * half / math.tan(fov / 2.0) + 0.5
-        view = c.computeViewMatrixFromYawPitchRoll(list(target), distance, math.degrees(yaw),
-                                                   math.degrees(pitch), 0.0, 2)
-        projection = c.computeProjectionMatrixFOV(math.degrees(fov), width / height, 0.05,
-                                                  distance * 4.0 + 10.0)
-        _, _, rgba, _, _ = c.getCameraImage(width, height, view, projection,
-                                            renderer=pybullet.ER_TINY_RENDERER)
-        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+        return camera_image(self._client, self.scene.bounds, width, height, target=target,
+                            distance=distance, yaw=yaw, pitch=pitch, fov=fov)

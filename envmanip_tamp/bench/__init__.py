@@ -1,4 +1,4 @@
-"""Benchmark sweeps (``envmanip bench``, contract section 6): scenes x strategies x walk
+"""Benchmark sweeps (``envmanip bench``, `docs/contract.md` section 6): scenes x strategies x walk
 planners x costs x seeds, each run in a fresh process, the rows recorded as the runs end, and
 a report (with how the runs kept their time limits).
 

@@ -212,8 +212,8 @@ def plot_time_vs_objects(rows: Sequence[RunRow], ordering: Ordering, out: Path) 
 def plot_best_plan(folder: Path, row: RunRow, scene, out: Path) -> bool:
     """The plan of ``row`` (its file in ``folder``) drawn over ``scene``, top-down."""
     from envmanip_tamp.errors import InputError
-    from envmanip_tamp.plan.io import read_plan
-    from envmanip_tamp.plan.render import render_top_down
+    from envmanip_tamp.plan.reader import read_plan
+    from envmanip_tamp.render import render_top_down
 
     if row.plan_file is None:
         return False

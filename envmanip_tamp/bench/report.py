@@ -308,8 +308,8 @@ def _summary_line(rows: Sequence[RunRow], ordering: Ordering) -> str:
 NOTES = (
     (
         "time",
-        "the planner's wall-clock time of every run from when it began reading its inputs, a run "
-        "without a plan included",
+        ("the planner's wall-clock time of every run from when it began reading its inputs, a run "
+        "without a plan included"),
     ),
     ("cost", "the plan's cost under its criterion, over the solved runs"),
     ("walk", "the distance walked, approaches and carrying included (median of the solved runs)"),
@@ -327,8 +327,8 @@ NOTES = (
     ),
     (
         "worst walk",
-        "the largest ratio of a single walk's walked length to its bound, walks whose bound is under "
-        "5 cm left out (the worst of the solved runs)",
+        ("the largest ratio of a single walk's walked length to its bound, walks whose bound is under "
+        "5 cm left out (the worst of the solved runs)"),
     ),
     ("displaced", "the objects displaced by most solved runs, in order"),
 )
@@ -337,19 +337,19 @@ NOTES = (
 TIME_LIMIT_NOTES = (
     (
         "worst overrun",
-        "the largest max(0, planning time - time limit S) by the planner's own clock, and its run "
-        "(the run closest to its limit when none went past it)",
+        ("the largest max(0, planning time - time limit S) by the planner's own clock, and its run "
+        "(the run closest to its limit when none went past it)"),
     ),
     (
         "runs over S + 5 % + 0.5 s",
-        "the runs that broke the time-limit rule by the planner's clock (a run killed 30 s past its "
-        "limit, a timeout row, counts)",
+        ("the runs that broke the time-limit rule by the planner's clock (a run killed 30 s past its "
+        "limit, a timeout row, counts)"),
     ),
     (
         "worst wall-clock overrun",
-        "the largest max(0, wall_s - S), wall_s the run's time as its process saw it, from the "
+        ("the largest max(0, wall_s - S), wall_s the run's time as its process saw it, from the "
         "process's start (the package's imports included, which the planner's clock leaves out) "
-        "to its result",
+        "to its result"),
     ),
 )
 """What the time-limit table's columns mean: (column, meaning)."""

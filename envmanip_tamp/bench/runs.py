@@ -1,6 +1,6 @@
 """The run matrix of a sweep, and what one run produces: a row.
 
-A sweep is every scene x strategy x walk planner x cost x seed (contract section 6). Each
+A sweep is every scene x strategy x walk planner x cost x seed (`docs/contract.md` section 6). Each
 run is a `RunSpec`, a plain value that can cross process and machine boundaries;
 `execute_run` carries one out in the current process (load the inputs, solve, report), which
 `envmanip_tamp.bench.executors` does in a fresh process per run. Its result is a `RunRow`,
@@ -43,7 +43,7 @@ process and every row read); also the walk planner of rows from before the walk-
 TIME_LIMIT_SLACK = 0.05
 TIME_LIMIT_GRACE_S = 0.5
 """A run is within its time limit S when it returns by S + `TIME_LIMIT_SLACK` x S +
-`TIME_LIMIT_GRACE_S` (contract section 1)."""
+`TIME_LIMIT_GRACE_S` (`docs/contract.md` section 1)."""
 
 RunKey = tuple[str, str, str, str, int]
 """``(scene, strategy, walk planner, cost, seed)``: what identifies a run within a sweep."""
@@ -123,12 +123,12 @@ def load_scenes(domain: Path | str, paths: Sequence[Path | str]) -> dict[SceneRe
     Raises:
         InputError: the problems of every file together, and a scene name given twice.
     """
-    from envmanip_tamp.errors import Problem
-    from envmanip_tamp.world.inputs import load_inputs
+    from envmanip_tamp.errors import InputProblem
+    from envmanip_tamp.inputs import load_inputs
 
     scenes: dict[SceneRef, Any] = {}
     files: dict[str, str] = {}
-    problems: list[Problem] = []
+    problems: list[InputProblem] = []
     for path in paths:
         try:
             scene = load_inputs(Path(domain), Path(path)).scene
@@ -137,7 +137,7 @@ def load_scenes(domain: Path | str, paths: Sequence[Path | str]) -> dict[SceneRe
             continue
         if scene.name in files:
             problems.append(
-                Problem(
+                InputProblem(
                     str(path), f"scene '{scene.name}' is also {files[scene.name]}", expected="each scene once"
                 )
             )
@@ -372,9 +372,9 @@ def execute_run(spec: RunSpec) -> RunOutcome:
     OMPL is seeded once per process (`envmanip_tamp.backends.ompl_planning.seed_ompl`), so
     for reproducible plans call this in a fresh process per run, as the executors do.
     """
-    from envmanip_tamp.plan.io import plan_to_json
+    from envmanip_tamp.inputs import load_inputs
+    from envmanip_tamp.plan.writer import plan_to_json
     from envmanip_tamp.planner import solve
-    from envmanip_tamp.world.inputs import load_inputs
 
     started = time.perf_counter()  # the planner's clock starts here, as for `envmanip solve`
     try:
@@ -426,7 +426,7 @@ def prepare_reachable_areas(scenes: Iterable, progress=None) -> None:
 def warm_up(domain: str, scene_files: Sequence[str]) -> int:
     """`prepare_reachable_areas` for scene files (run on each worker of a cluster); returns
     the number of scenes read."""
-    from envmanip_tamp.world.inputs import load_inputs
+    from envmanip_tamp.inputs import load_inputs
 
     scenes = [load_inputs(Path(domain), Path(f)).scene for f in scene_files]
     prepare_reachable_areas(scenes)

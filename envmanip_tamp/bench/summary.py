@@ -199,7 +199,7 @@ def sampler_totals(rows: Sequence[RunRow], ordering: Ordering) -> list[SamplerTo
 
 @dataclass(frozen=True, slots=True)
 class TimeLimitSummary:
-    """How some runs kept their time limits S (contract section 1: a run returns within
+    """How some runs kept their time limits S (`docs/contract.md` section 1: a run returns within
     S + 5 % + 0.5 s), by the planner's own clock (``planning_time_s``).
 
     Attributes:

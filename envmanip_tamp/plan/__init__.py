@@ -1,10 +1,9 @@
-"""Plans: the model (`model`), the plan file format (`io`) and figures (`render`).
+"""Plans: the model (`model`), the plan file, written (`writer`) and read back validated
+(`reader`), and the walk bounds (`walk_bound`).
 
-`render` is not imported here: it pulls in matplotlib, which plan readers and
-writers do not need.
+A plan's checks live in `envmanip_tamp.validation`, its figures in `envmanip_tamp.render`.
 """
 
-from envmanip_tamp.plan.io import plan_from_json, plan_to_json, read_plan, write_plan
 from envmanip_tamp.plan.model import (
     PLAN_FORMAT,
     STATUSES,
@@ -13,10 +12,14 @@ from envmanip_tamp.plan.model import (
     GraspStep,
     Metrics,
     Plan,
+    PlanStatus,
+    PushStep,
     ReleaseStep,
     Step,
     WalkStep,
 )
+from envmanip_tamp.plan.reader import plan_from_json, read_plan
+from envmanip_tamp.plan.writer import plan_to_json, write_plan
 
 __all__ = [
     "PLAN_FORMAT",
@@ -26,6 +29,8 @@ __all__ = [
     "GraspStep",
     "Metrics",
     "Plan",
+    "PlanStatus",
+    "PushStep",
     "ReleaseStep",
     "Step",
     "WalkStep",

@@ -1,4 +1,4 @@
-"""The plan model (contract section 3): what a planner returns and a plan file holds.
+"""The plan model (`docs/contract.md` section 3): what a planner returns and a plan file holds.
 
 A plan is a sequence of steps, one per action of the symbolic plan (``walk``,
 ``grasp``, ``displace``, ``release``), each carrying its geometric payload: base
@@ -10,7 +10,7 @@ Every value is immutable and made of plain Python numbers: whatever sequences (n
 arrays included) a step is built from are converted to tuples of floats when it is
 built, and checked for shape and finiteness. A wrong value here is a bug of the code
 that built it, so it raises `ValueError`; bad plan *files* are reported by
-`envmanip_tamp.plan.io.read_plan` as `InputError`.
+`envmanip_tamp.plan.reader.read_plan` as `InputError`.
 """
 
 from __future__ import annotations
@@ -18,15 +18,47 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 from types import MappingProxyType
 from typing import ClassVar
 
 PLAN_FORMAT = "envmanip-plan/1"
-STATUSES = ("solved", "unsolvable", "failed", "timeout")
-"""``solved``: the plan has steps; ``unsolvable``: proved that none exists under the
-model (``reason`` states the proof); ``failed``: the strategy gave up without a proof
-(``reason`` says what it tried); ``timeout``: the time limit ran out first. Only a solved
-plan has steps; every other status needs a ``reason``."""
+
+
+class PlanStatus(StrEnum):
+    """How a run ended. ``solved``: the plan has steps; ``unsolvable``: proved that none
+    exists under the model (``reason`` states the proof); ``failed``: the strategy gave up
+    without a proof (``reason`` says what it tried); ``timeout``: the time limit ran out first;
+    ``interrupted``: the user stopped the run (Ctrl-C) first. Only a solved plan has steps;
+    every other status needs a ``reason``. Members equal their strings (``"solved"``)."""
+
+    SOLVED = "solved"
+    UNSOLVABLE = "unsolvable"
+    FAILED = "failed"
+    TIMEOUT = "timeout"
+    INTERRUPTED = "interrupted"
+
+
+STATUSES = tuple(status.value for status in PlanStatus)
+"""The statuses' strings, in `PlanStatus` order."""
+PLAN_KEYS = (
+    "format",
+    "status",
+    "reason",
+    "scene",
+    "domain",
+    "strategy",
+    "cost",
+    "seed",
+    "displaced",
+    "metrics",
+    "joint_names",
+    "steps",
+)
+"""The plan file's keys, in the order they are written."""
+WALK_BOUND_KEYS = ("walk_bound", "walk_efficiency", "walk_efficiency_max")
+"""Optional keys of ``metrics`` (`envmanip_tamp.plan.walk_bound`), written together when
+recorded, each a number or null; plans written before them load without them."""
 
 Waypoint = tuple[float, float, float]
 BasePath = tuple[Waypoint, ...]
@@ -185,12 +217,56 @@ class ReleaseStep:
         return ()
 
 
-Step = WalkStep | GraspStep | DisplaceStep | ReleaseStep
+@dataclass(frozen=True, slots=True)
+class PushStep:
+    """With its hands free, the robot walks straight ahead along ``path`` and shoves
+    ``object`` in front of it from ``from_pose`` to ``to_pose`` (no grasp, no trajectory).
+
+    Attributes:
+        pddl: the ground action.
+        object: name of the movable object.
+        from_pose: the object's pose (x, y, yaw) before; JSON key ``from``.
+        to_pose: the object's pose after; JSON key ``to``.
+        path: the robot's base waypoints while it pushes (its heading along the motion).
+        object_path: the object's waypoints, one per base waypoint.
+    """
+
+    action: ClassVar[str] = "push"
+    pddl: str
+    object: str
+    from_pose: Waypoint
+    to_pose: Waypoint
+    path: BasePath
+    object_path: BasePath
+
+    def __post_init__(self) -> None:
+        _check_name(self.object, "push.object")
+        _set(self, "pddl", str(self.pddl))
+        _set(self, "from_pose", as_waypoint(self.from_pose, "push.from"))
+        _set(self, "to_pose", as_waypoint(self.to_pose, "push.to"))
+        _set(self, "path", as_path(self.path, "push.path"))
+        _set(self, "object_path", as_path(self.object_path, "push.object_path"))
+
+    @property
+    def base_path(self) -> BasePath:
+        return self.path
+
+
+Step = WalkStep | GraspStep | DisplaceStep | ReleaseStep | PushStep
 
 STEP_TYPES: Mapping[str, type] = MappingProxyType(
-    {cls.action: cls for cls in (WalkStep, GraspStep, DisplaceStep, ReleaseStep)}
+    {cls.action: cls for cls in (WalkStep, GraspStep, DisplaceStep, ReleaseStep, PushStep)}
 )
 """Step classes by their ``action`` name, as written in plan files."""
+
+MOVING_STEPS = (DisplaceStep, PushStep)
+"""The step kinds that move an object (each is one displacement: ``object``, ``from_pose``,
+``to_pose``, ``path``, ``object_path``)."""
+
+
+def displaced_objects(steps: Iterable[object]) -> list[str]:
+    """The objects the steps move, once per displacement, in order."""
+    return [s.object for s in steps if isinstance(s, MOVING_STEPS)]
 
 
 def _optional_finite(value: float | None, what: str) -> float | None:
@@ -287,11 +363,11 @@ class Metrics:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Plan:
-    """A planning result (contract section 3).
+    """A planning result (`docs/contract.md` section 3).
 
     Attributes:
         format: always `PLAN_FORMAT`.
-        status: one of `STATUSES`.
+        status: a `PlanStatus` (a string of `STATUSES` is taken as one).
         reason: why there is no plan (required unless solved, None when solved).
         scene: the scene's name.
         domain: the domain's name.
@@ -322,6 +398,7 @@ class Plan:
             raise ValueError(f"format: expected {PLAN_FORMAT!r}, got {self.format!r}")
         if self.status not in STATUSES:
             raise ValueError(f"status: expected one of {', '.join(STATUSES)}, got {self.status!r}")
+        _set(self, "status", PlanStatus(self.status))
         if isinstance(self.seed, bool) or int(self.seed) != self.seed:
             raise ValueError(f"seed: expected an integer, got {self.seed!r}")
         _set(self, "seed", int(self.seed))
@@ -340,7 +417,7 @@ class Plan:
                 raise ValueError(f"steps: a {self.status} plan has no steps and displaces nothing")
         for i, step in enumerate(self.steps):
             if not isinstance(step, tuple(STEP_TYPES.values())):
-                raise ValueError(f"steps[{i}]: not a step: {type(step).__name__}")
+                raise ValueError(f"steps[{i}]: not a step: {type(step).__name__}")  # noqa: TRY004 (readers catch ValueError)
             trajectory = getattr(step, "trajectory", ())
             for q in trajectory:
                 if len(q) != len(self.joint_names):
@@ -348,19 +425,19 @@ class Plan:
                         f"steps[{i}].trajectory: joint vectors of length {len(q)}, "
                         f"expected {len(self.joint_names)} (the joint_names)"
                     )
-        moved = tuple(s.object for s in self.steps if isinstance(s, DisplaceStep))
+        moved = tuple(displaced_objects(self.steps))
         if self.status == "solved" and moved != self.displaced:
             raise ValueError(
-                f"displaced: {list(self.displaced)} differs from the displace steps {list(moved)}"
+                f"displaced: {list(self.displaced)} differs from the displace and push steps {list(moved)}"
             )
 
     @property
     def solved(self) -> bool:
         return self.status == "solved"
 
-    def displace_steps(self) -> tuple[DisplaceStep, ...]:
-        """The displacements, in order."""
-        return tuple(s for s in self.steps if isinstance(s, DisplaceStep))
+    def displace_steps(self) -> tuple[DisplaceStep | PushStep, ...]:
+        """The displacements (displace and push steps), in order."""
+        return tuple(s for s in self.steps if isinstance(s, MOVING_STEPS))
 
     def base_path(self) -> BasePath:
         """Every base waypoint of the plan in order, consecutive duplicates dropped."""

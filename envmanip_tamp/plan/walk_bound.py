@@ -68,7 +68,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envmanip_tamp.plan.model import BasePath, DisplaceStep, Plan, WalkStep
+from envmanip_tamp.plan.model import MOVING_STEPS, BasePath, Plan, WalkStep
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.shapes import Pose2D
 
@@ -464,9 +464,9 @@ def walk_efficiency(plan: Plan, scene, *, radius: float | None = None,
 
     walks = []
     for i, step in enumerate(plan.steps):
-        if not isinstance(step, (WalkStep, DisplaceStep)):
+        if not isinstance(step, (WalkStep, *MOVING_STEPS)):
             continue
-        carried = step.object if isinstance(step, DisplaceStep) else None
+        carried = step.object if isinstance(step, MOVING_STEPS) else None
         walked = path_length(step.path)
         polygons = [*fixed, *movable(carried)]
         first, last = step.path[0][:2], step.path[-1][:2]
@@ -480,6 +480,6 @@ def walk_efficiency(plan: Plan, scene, *, radius: float | None = None,
             log.warning("walk bound: no path for step %d in the grown obstacles; the straight line "
                         "(%.3f m) is its bound", i, bound)
         walks.append(WalkBound(i, walked, bound))
-        if isinstance(step, DisplaceStep):
+        if isinstance(step, MOVING_STEPS):
             poses[step.object] = tuple(step.to_pose)
     return WalkEfficiency(tuple(walks), time.perf_counter() - started)

@@ -53,7 +53,7 @@ class Budget:
     def scaled(self, factor: float) -> Budget:
         """A budget ``factor`` times larger (backtracking grows budgets this way); the hard
         deadline stays."""
-        return Budget(max(1, int(round(self.attempts * factor))), self.time_s * factor, self.stop_at)
+        return Budget(max(1, round(self.attempts * factor)), self.time_s * factor, self.stop_at)
 
     def until(self, deadline: float | None) -> Budget:
         """This budget, ending at the ``time.perf_counter()`` value ``deadline`` (s) at the
@@ -78,22 +78,38 @@ class Budget:
         return self.stop_at is not None and time.perf_counter() >= self.stop_at
 
 
+def past(deadline: float | None) -> bool:
+    """True once ``deadline`` (a ``time.perf_counter()`` value; None: never) has passed."""
+    return deadline is not None and time.perf_counter() >= deadline
+
+
 def seconds_left(deadline: float | None) -> float:
     """Seconds (>= 0) until the ``time.perf_counter()`` value ``deadline``; +inf for None."""
     return math.inf if deadline is None else max(0.0, deadline - time.perf_counter())
 
 
+TIME_LIMIT = "time limit reached"
+"""How the detail of every failure caused by the run's deadline begins."""
+
+
 class TimeLimitReached(EnvmanipError):
     """The run's deadline passed inside a computation that has no partial result (building a
     configuration grid). Strategies turn it into a ``timeout`` status; samplers into a
-    ``budget exhausted`` outcome: it never reaches a user as an error."""
+    ``budget exhausted`` outcome: it never reaches a user as an error.
+
+    ``when``: what was cut short (``"while building the grid"``); the message is
+    `TIME_LIMIT` followed by it."""
+
+    def __init__(self, when: str) -> None:
+        super().__init__(f"{TIME_LIMIT} {when}")
+        self.when = when
 
 
 def stop_if_past(deadline: float | None, what: str) -> None:
     """Raise `TimeLimitReached` (naming ``what`` was cut short) if ``deadline`` (a
     ``time.perf_counter()`` value, or None for none) has passed."""
     if deadline is not None and time.perf_counter() >= deadline:
-        raise TimeLimitReached(f"time limit reached while {what}")
+        raise TimeLimitReached(f"while {what}")
 
 
 @dataclass(frozen=True, slots=True)

@@ -28,7 +28,8 @@ import numpy as np
 
 from envmanip_tamp.backends.ompl_planning import plan_se2
 from envmanip_tamp.samplers.base import TimeLimitReached, seconds_left
-from envmanip_tamp.samplers.cspace_grid import Body, GridSpec, build_grid
+from envmanip_tamp.samplers.cspace_grid import build_grid
+from envmanip_tamp.samplers.floor_raster import Body, GridSpec
 from envmanip_tamp.samplers.walking_lattice import (
     LATTICE_HEADINGS,
     LATTICE_RESOLUTION,

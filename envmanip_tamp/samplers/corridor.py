@@ -26,7 +26,7 @@ import numpy as np
 
 from envmanip_tamp.samplers.base import Outcome
 from envmanip_tamp.samplers.walking_path import CHECK_STEP, WalkingPath, densify
-from envmanip_tamp.world.footprint import Footprint
+from envmanip_tamp.world.footprint import Footprint, rectangle_gaps
 from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D, Shape
 
 OVERLAP_TOLERANCE = 1e-3
@@ -177,83 +177,29 @@ def shape_overlaps(corridor: Corridor, shape: Shape, poses: np.ndarray, tol: flo
 def _pair_overlaps(corridor: Corridor, shape: Shape, poses: np.ndarray, ci: np.ndarray, ri: np.ndarray,
                    tol: float) -> np.ndarray:
     """For pairs (footprint ``ci`` at ``poses[ci]``, corridor rectangle ``ri``), whether they
-    overlap by more than ``tol`` (the separating axes of `_separations`)."""
-    centres, axes, corners = corridor.centres[ri], corridor.axes[ri], corridor.corners[ri]
-    half = np.array([corridor.length / 2.0, corridor.width / 2.0])
-
-    def rect_interval(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        centre = np.einsum("nd,nkd->nk", centres, axis)
-        reach_ = (half[0] * np.abs(np.einsum("nd,nkd->nk", axes[:, 0], axis))
-                  + half[1] * np.abs(np.einsum("nd,nkd->nk", axes[:, 1], axis)))
-        return centre - reach_, centre + reach_
-
+    overlap by more than ``tol`` (`envmanip_tamp.world.footprint.rectangle_gaps`)."""
+    rects = (corridor.centres[ri], corridor.axes[ri], np.array([corridor.length / 2.0, corridor.width / 2.0]),
+             corridor.corners[ri])
     if isinstance(shape, Cylinder):
-        centre = poses[ci, :2]
-        diffs = corners - centre[:, None, :]
-        closest = diffs[np.arange(len(ci)), np.argmin(np.einsum("nid,nid->ni", diffs, diffs), axis=1)]
-        norm = np.linalg.norm(closest, axis=1, keepdims=True)
-        extra = np.where(norm > 1e-12, closest / np.maximum(norm, 1e-300), axes[:, 0])
-        axis = np.concatenate([axes, extra[:, None, :]], axis=1)
-        amin, amax = rect_interval(axis)
-        c = np.einsum("nd,nkd->nk", centre, axis)
-        gap = np.maximum(c - shape.radius - amax, amin - (c + shape.radius))
-        if np.any(norm <= 1e-12):
-            gap[norm[:, 0] <= 1e-12, 2] = -np.inf
-    else:
-        local = Box(shape.size).footprint_corners()                      # (4, 2), CCW
-        yaw = poses[:, 2]
-        cos, sin = np.cos(yaw), np.sin(yaw)
-        rotation = np.stack([np.stack([cos, -sin], axis=1), np.stack([sin, cos], axis=1)], axis=1)
-        vertices = np.einsum("kd,med->mke", local, rotation) + poses[:, None, :2]   # (M, 4, 2)
-        v = vertices[ci]
-        edges = np.roll(v, -1, axis=1) - v
-        normals = np.stack([edges[..., 1], -edges[..., 0]], axis=2)
-        normals /= np.linalg.norm(normals, axis=2, keepdims=True)
-        axis = np.concatenate([axes, normals], axis=1)                    # (n, 6, 2)
-        amin, amax = rect_interval(axis)
-        proj = np.einsum("nmd,nkd->nkm", v, axis)
-        gap = np.maximum(proj.min(axis=2) - amax, amin - proj.max(axis=2))
-    return gap.max(axis=1) < -tol
+        return rectangle_gaps(*rects, disk_centres=poses[ci, :2], radius=shape.radius) < -tol
+    local = Box(shape.size).footprint_corners()  # (4, 2), CCW
+    yaw = poses[ci, 2]
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    rotation = np.stack([np.stack([cos, -sin], axis=1), np.stack([sin, cos], axis=1)], axis=1)
+    vertices = np.einsum("kd,med->mke", local, rotation) + poses[ci, None, :2]  # (n, 4, 2)
+    return rectangle_gaps(*rects, vertices=vertices) < -tol
 
 
 def _separations(corridor: Corridor, idx: np.ndarray, fp: Footprint) -> np.ndarray:
-    """Separating-axis gaps (the axes `envmanip_tamp.world.footprint.separation` uses) between
-    ``fp`` and the corridor rectangles ``idx``."""
-    centres = corridor.centres[idx]
-    axes = corridor.axes[idx]  # (n, 2, 2): rows u, v
-    half = np.array([corridor.length / 2.0, corridor.width / 2.0])
-    corners = corridor.corners[idx]
-
-    def rect_interval(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # axis (n, k, 2) -> projections of each rectangle (n, k)
-        centre = np.einsum("nd,nkd->nk", centres, axis)
-        reach = (half[0] * np.abs(np.einsum("nd,nkd->nk", axes[:, 0], axis))
-                 + half[1] * np.abs(np.einsum("nd,nkd->nk", axes[:, 1], axis)))
-        return centre - reach, centre + reach
-
+    """Separating-axis gaps (`envmanip_tamp.world.footprint.separation`'s) between ``fp`` and
+    the corridor rectangles ``idx``."""
+    rects = (corridor.centres[idx], corridor.axes[idx], np.array([corridor.length / 2.0, corridor.width / 2.0]),
+             corridor.corners[idx])
     if fp.vertices is None:
-        centre = np.asarray(fp.centre, dtype=float)
-        diffs = corners - centre
-        closest = diffs[np.arange(len(idx)), np.argmin(np.einsum("nid,nid->ni", diffs, diffs), axis=1)]
-        norm = np.linalg.norm(closest, axis=1, keepdims=True)
-        extra = np.where(norm > 1e-12, closest / np.maximum(norm, 1e-300), axes[:, 0])
-        axis = np.concatenate([axes, extra[:, None, :]], axis=1)  # (n, 3, 2)
-        amin, amax = rect_interval(axis)
-        c = np.einsum("d,nkd->nk", centre, axis)
-        bmin, bmax = c - float(fp.radius), c + float(fp.radius)
-        gap = np.maximum(bmin - amax, amin - bmax)
-        if np.any(norm <= 1e-12):  # disk centre on a corner: only the rectangle's own axes
-            gap[norm[:, 0] <= 1e-12, 2] = -np.inf
-        return gap.max(axis=1)
+        centre = np.broadcast_to(np.asarray(fp.centre, dtype=float), (len(idx), 2))
+        return rectangle_gaps(*rects, disk_centres=centre, radius=float(fp.radius))
     v = np.asarray(fp.vertices, dtype=float)
-    edges = np.roll(v, -1, axis=0) - v
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    axis = np.concatenate([axes, np.broadcast_to(normals, (len(idx), len(normals), 2))], axis=1)
-    amin, amax = rect_interval(axis)
-    proj = np.einsum("md,nkd->nkm", v, axis)
-    gap = np.maximum(proj.min(axis=2) - amax, amin - proj.max(axis=2))
-    return gap.max(axis=1)
+    return rectangle_gaps(*rects, vertices=np.broadcast_to(v, (len(idx), *v.shape)))
 
 
 def sample_path_collides(corridor: Corridor, footprint: Footprint,

@@ -19,6 +19,7 @@ planning a carry (a planner run costs more than a release motion).
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -28,9 +29,9 @@ from typing import Protocol
 import numpy as np
 
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
-from envmanip_tamp.samplers.walking_path import densify
 from envmanip_tamp.world.footprint import Footprint
-from envmanip_tamp.world.shapes import Pose2D, Shape, wrap_angle
+from envmanip_tamp.world.se2 import CHECK_STEP, Pose2D, compose, densify, relative, wrap_angle
+from envmanip_tamp.world.shapes import Shape
 
 RING_STEP = 0.05
 """Radial spacing (m) of candidate positions."""
@@ -38,21 +39,19 @@ ARC_STEP = 0.05
 """Spacing (m) of candidate positions along each ring."""
 YAW_OFFSETS = tuple(math.radians(a) for a in (0, -15, 15, -30, 30, -45, 45, -90, 90))
 """Turns (rad) of the object (and the robot holding it) tried at each position."""
-CHECK_STEP = 0.02
-"""Spacing (m) at which the carrying motion is checked."""
-CHECK_TURN = math.radians(2.0)
-"""Heading spacing (rad) at which the carrying motion is checked."""
 ROBOT_TURN_RADIUS = 0.36
-"""Radius (m) of the robot points whose motion the carrying checks bound when it turns (the
-plan validator's)."""
+"""Default radius (m) of the robot points whose motion the carrying checks bound when it turns:
+HRP-2's half diagonal (`envmanip_tamp.world.se2.body_radius` of its footprint); callers pass
+their robot's."""
 CARRY_DETOUR = 3.0
 """A planned carrying motion may be at most this many times as long as the straight one..."""
 CARRY_SLACK = 0.5
 """... plus this much (m): a pose that takes a long walk round to reach is no closer."""
 
 
-class Corridor(Protocol):
-    """A region of the floor the robot will sweep (see `samplers.corridor`)."""
+class SweptRegion(Protocol):
+    """A region of the floor the robot will sweep, that a displaced object must stay off
+    (an `envmanip_tamp.samplers.corridor.Corridor`, or any value with ``overlaps``)."""
 
     def overlaps(self, footprint: Footprint) -> bool: ...
 
@@ -78,26 +77,12 @@ class Displacement:
     distance: float
 
 
-def relative(frame: Pose2D, pose: Pose2D) -> Pose2D:
-    """``pose`` expressed in ``frame`` (both floor poses)."""
-    c, s = math.cos(frame.yaw), math.sin(frame.yaw)
-    dx, dy = pose.x - frame.x, pose.y - frame.y
-    return Pose2D(c * dx + s * dy, -s * dx + c * dy, wrap_angle(pose.yaw - frame.yaw))
-
-
-def compose(frame: Pose2D, local: Pose2D) -> Pose2D:
-    """``local`` (given in ``frame``) in the world."""
-    c, s = math.cos(frame.yaw), math.sin(frame.yaw)
-    return Pose2D(frame.x + c * local.x - s * local.y, frame.y + s * local.x + c * local.y,
-                  wrap_angle(frame.yaw + local.yaw))
-
-
 def candidate_rings(from_pose: Pose2D, range_m: float) -> Iterator[list[Pose2D]]:
     """Candidate object poses within ``range_m`` of ``from_pose``, one ring (radius) at a
     time, closest ring first; in a ring, by turn (`YAW_OFFSETS` order), then by angle.
     Rings are made as the search reaches them (most searches end in the first few)."""
     for radius in np.arange(RING_STEP, range_m + 1e-9, RING_STEP):
-        count = max(8, int(math.ceil(2 * math.pi * radius / ARC_STEP)))
+        count = max(8, math.ceil(2 * math.pi * radius / ARC_STEP))
         positions = []
         for k in range(count):
             angle = 2 * math.pi * k / count
@@ -111,12 +96,10 @@ def candidate_poses(from_pose: Pose2D, range_m: float) -> list[Pose2D]:
     return [pose for ring in candidate_rings(from_pose, range_m) for pose in ring]
 
 
-def interpolate(a: Pose2D, b: Pose2D) -> list[Pose2D]:
-    """Poses from ``a`` to ``b`` (straight, heading the short way) at the check spacing."""
-    turn = wrap_angle(b.yaw - a.yaw)
-    n = max(1, int(math.ceil(max(a.distance_to(b) / CHECK_STEP, abs(turn) / CHECK_TURN))))
-    return [Pose2D(a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t, wrap_angle(a.yaw + turn * t))
-            for t in (i / n for i in range(n + 1))]
+def interpolate(a: Pose2D, b: Pose2D, radius: float = ROBOT_TURN_RADIUS) -> list[Pose2D]:
+    """Poses from ``a`` to ``b`` (the straight motion, both ends included) at the validator's
+    spacing for a robot of ``radius`` (m; `envmanip_tamp.world.se2.densify`)."""
+    return [Pose2D(*map(float, p)) for p in densify(np.array([a.as_tuple(), b.as_tuple()]), CHECK_STEP, radius)]
 
 
 def search_displacement_location(
@@ -127,11 +110,12 @@ def search_displacement_location(
     *,
     object_free: Callable[[Pose2D], bool],
     robot_free: Callable[[Pose2D], bool],
-    corridors: Sequence[Corridor],
+    corridors: Sequence[SweptRegion],
     budget: Budget,
     release_free: Callable[[Pose2D], bool] | None = None,
     plan_carry: Callable[[Pose2D, Pose2D], Sequence[Pose2D] | None] | None = None,
     planned_carries: int = 10,
+    robot_radius: float = ROBOT_TURN_RADIUS,
 ) -> Outcome[Displacement]:
     """Find the closest pose within range that keeps every corridor free.
 
@@ -157,6 +141,8 @@ def search_displacement_location(
             than `CARRY_DETOUR` times the straight one plus `CARRY_SLACK` is not taken.
         budget: ``time_s`` (and the hard deadline ``stop_at``) bound the search;
             ``attempts`` bounds the candidates whose carrying motion is checked.
+        robot_radius: how far (m) the robot's walking footprint reaches from its centre
+            (`envmanip_tamp.world.se2.body_radius`): the carrying checks' spacing.
 
     Candidates are visited in the order of `candidate_poses`; the first that passes every
     test is returned, so the result does not depend on the machine's speed (only a deadline
@@ -166,9 +152,10 @@ def search_displacement_location(
         return Outcome.fail(Failure.BUDGET, "time limit reached before the displacement search")
     deadline = budget.deadline()
     screen = _CorridorScreen(shape, corridors)
-    checks = _CarryChecks(robot_free, object_free, shape.footprint_radius())
+    checks = _CarryChecks(robot_free, object_free, shape.footprint_radius(), robot_radius)
     grip = relative(from_pose, stance)  # the robot in the object's frame, fixed while holding
-    ungrip = relative(stance, from_pose)  # the object in the robot's frame
+    carrier = _Carrier(from_pose, stance, relative(stance, from_pose), checks, robot_radius, release_free,
+                       plan_carry, planned_carries)
     rejected = {"corridor": 0, "collision": 0, "robot": 0, "carry": 0, "posture": 0}
     carried = 0
     for ring in candidate_rings(from_pose, range_m):
@@ -176,75 +163,111 @@ def search_displacement_location(
         for pose, blocked in zip(ring, on_corridor):
             if time.perf_counter() > deadline:
                 return Outcome.fail(Failure.BUDGET, _summary(rejected))
-            if blocked is None:
-                blocked = screen.exact(pose)
-            if blocked:
-                rejected["corridor"] += 1
-                continue
-            if not object_free(pose):
-                rejected["collision"] += 1
-                continue
             release = compose(pose, grip)
-            if not robot_free(release):
-                rejected["robot"] += 1
-                continue
-            if carried >= budget.attempts:
-                return Outcome.fail(Failure.BUDGET, _summary(rejected))
-            carried += 1
-            if abs(wrap_angle(pose.yaw - from_pose.yaw)) < 1e-9:
-                # a pure translation: the straight segments are the motion itself
-                robot_path, object_path = [stance, release], [from_pose, pose]
-            else:  # turning: the rigid motion sampled densely, straight moves in between
-                robot_path = interpolate(stance, release)
-                object_path = [compose(q, ungrip) for q in robot_path]
-            released = False
-            if not checks.clear(robot_path, object_path):
-                if plan_carry is None or planned_carries <= 0:
-                    rejected["carry"] += 1
-                    continue
-                if release_free is not None and not release_free(release):
-                    rejected["posture"] += 1
-                    continue
-                released = True
-                planned_carries -= 1
-                planned = plan_carry(stance, release)
-                if planned is not None and _length(planned) > CARRY_DETOUR * stance.distance_to(release) + CARRY_SLACK:
-                    planned = None  # a detour: a farther pose carried straight is the better choice
-                if planned is not None:
-                    robot_path = [q for a, b in zip(planned[:-1], planned[1:]) for q in interpolate(a, b)[:-1]]
-                    robot_path.append(planned[-1])
-                    object_path = [compose(q, ungrip) for q in robot_path]
-                if planned is None or not checks.clear(robot_path, object_path):
-                    rejected["carry"] += 1
-                    continue
-            if not released and release_free is not None and not release_free(release):
-                rejected["posture"] += 1
-                continue
-            return Outcome.success(Displacement(
-                pose, release, tuple(robot_path), tuple(object_path), from_pose.distance_to(pose)))
+            why = _placement_rejection(pose, release, blocked, screen, object_free, robot_free)
+            if why is None:
+                if carried >= budget.attempts:
+                    return Outcome.fail(Failure.BUDGET, _summary(rejected))
+                carried += 1
+                found = carrier.carry(pose, release)
+                if not isinstance(found, str):
+                    robot_path, object_path = found
+                    return Outcome.success(Displacement(
+                        pose, release, tuple(robot_path), tuple(object_path), from_pose.distance_to(pose)))
+                why = found
+            rejected[why] += 1
     return Outcome.fail(Failure.NO_CANDIDATE, _summary(rejected))
 
 
+def _placement_rejection(pose: Pose2D, release: Pose2D, blocked: bool | None, screen: _CorridorScreen,
+                         object_free: Callable[[Pose2D], bool], robot_free: Callable[[Pose2D], bool]
+                         ) -> str | None:
+    """Why the object may not be put down at ``pose`` (the robot standing at ``release``):
+    ``corridor``, ``collision`` or ``robot``; None if it may. ``blocked``: the corridor
+    screen's verdict, None if it must be checked exactly."""
+    if blocked is None:
+        blocked = screen.exact(pose)
+    if blocked:
+        return "corridor"
+    if not object_free(pose):
+        return "collision"
+    if not robot_free(release):
+        return "robot"
+    return None
+
+
+class _Carrier:
+    """The carrying motions of one search: the straight (or turning) one from the stance to a
+    release stance, else one planned (`plan_carry`, at most ``planned_carries`` times), both
+    checked as the validator does; and whether the robot may release there."""
+
+    def __init__(self, from_pose: Pose2D, stance: Pose2D, ungrip: Pose2D, checks: _CarryChecks,
+                 robot_radius: float, release_free: Callable[[Pose2D], bool] | None,
+                 plan_carry: Callable[[Pose2D, Pose2D], Sequence[Pose2D] | None] | None,
+                 planned_carries: int) -> None:
+        self.from_pose, self.stance, self.ungrip, self.checks = from_pose, stance, ungrip, checks
+        self.robot_radius, self.release_free = robot_radius, release_free
+        self.plan_carry, self.planned_carries = plan_carry, planned_carries
+
+    def _rigid(self, robot_path: list[Pose2D]) -> tuple[list[Pose2D], list[Pose2D]]:
+        return robot_path, [compose(q, self.ungrip) for q in robot_path]
+
+    def carry(self, pose: Pose2D, release: Pose2D) -> tuple[list[Pose2D], list[Pose2D]] | str:
+        """The robot's and the object's paths carrying it to ``pose`` (the robot ending at
+        ``release``), or why there are none: ``carry`` or ``posture``."""
+        if abs(wrap_angle(pose.yaw - self.from_pose.yaw)) < 1e-9:
+            # a pure translation: the straight segments are the motion itself
+            paths = [self.stance, release], [self.from_pose, pose]
+        else:  # turning: the rigid motion sampled densely, straight moves in between
+            paths = self._rigid(interpolate(self.stance, release, self.robot_radius))
+        if not self.checks.clear(*paths):
+            return self._planned(release)
+        if self.release_free is not None and not self.release_free(release):
+            return "posture"
+        return paths
+
+    def _planned(self, release: Pose2D) -> tuple[list[Pose2D], list[Pose2D]] | str:
+        """Where the straight carry is blocked: a planned one, if any planning is left and the
+        robot may release at ``release`` (asked first: the planner is the dearer)."""
+        if self.plan_carry is None or self.planned_carries <= 0:
+            return "carry"
+        if self.release_free is not None and not self.release_free(release):
+            return "posture"
+        self.planned_carries -= 1
+        planned = self.plan_carry(self.stance, release)
+        if planned is not None and _length(planned) > CARRY_DETOUR * self.stance.distance_to(release) + CARRY_SLACK:
+            planned = None  # a detour: a farther pose carried straight is the better choice
+        if planned is None:
+            return "carry"
+        robot_path = [q for a, b in itertools.pairwise(planned) for q in interpolate(a, b, self.robot_radius)[:-1]]
+        robot_path.append(planned[-1])
+        paths = self._rigid(robot_path)
+        if not self.checks.clear(*paths):
+            return "carry"
+        return paths
+
+
 def _length(path: Sequence[Pose2D]) -> float:
-    return sum(a.distance_to(b) for a, b in zip(path[:-1], path[1:]))
+    return sum(a.distance_to(b) for a, b in itertools.pairwise(path))
 
 
 @dataclass(frozen=True, slots=True)
 class _CarryChecks:
     """The carrying motion's collision checks, as plan validation makes them: both paths
-    densified (`envmanip_tamp.samplers.walking_path.densify`) so that no footprint point
-    moves more than `CHECK_STEP` between checked poses, the robot's points within
-    `ROBOT_TURN_RADIUS` of its centre, the object's within its footprint radius."""
+    densified (`envmanip_tamp.world.se2.densify`) so that no footprint point moves more
+    than `CHECK_STEP` between checked poses, the robot's points within ``robot_radius`` of
+    its centre, the object's within its footprint radius."""
 
     robot_free: Callable[[Pose2D], bool]
     object_free: Callable[[Pose2D], bool]
     object_radius: float
+    robot_radius: float
 
     def clear(self, robot_path: Sequence[Pose2D], object_path: Sequence[Pose2D]) -> bool:
         """Whether the robot following ``robot_path`` and the object following ``object_path``
         (straight moves between waypoints, the heading the short way) stay clear; the
         first poses (where both stand) are not checked."""
-        for path, free, radius in ((robot_path, self.robot_free, ROBOT_TURN_RADIUS),
+        for path, free, radius in ((robot_path, self.robot_free, self.robot_radius),
                                    (object_path, self.object_free, self.object_radius)):
             dense = densify(np.array([q.as_tuple() for q in path]), CHECK_STEP, radius)
             if not all(free(Pose2D(float(x), float(y), float(t))) for x, y, t in dense[1:]):
@@ -261,7 +284,7 @@ class _CorridorScreen:
     rest tested exactly in one vectorised pass (`shape_overlaps`); other corridors are
     left to `exact`, one candidate at a time."""
 
-    def __init__(self, shape: Shape, corridors: Sequence[Corridor]) -> None:
+    def __init__(self, shape: Shape, corridors: Sequence[SweptRegion]) -> None:
         from scipy.spatial import cKDTree
 
         self.shape, self.corridors = shape, list(corridors)

@@ -20,7 +20,7 @@ import numpy as np
 
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
-from envmanip_tamp.samplers.reachable_area import ReachableArea
+from envmanip_tamp.samplers.reach_map import ReachableArea
 from envmanip_tamp.samplers.whole_body_ik import (
     HandWorldTarget,
     Posture,

@@ -41,16 +41,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
-from envmanip_tamp.samplers.cspace_grid import (
-    ClearanceField,
-    ConfigurationGrid,
-    GridSpec,
-    floor_graph_edges,
-    window_around,
-)
+from envmanip_tamp.samplers.clearance import ClearanceField
+from envmanip_tamp.samplers.cspace_grid import ConfigurationGrid, window_around
+from envmanip_tamp.samplers.floor_raster import GridSpec
+from envmanip_tamp.samplers.walking_heuristic import coarse_geodesic
 from envmanip_tamp.samplers.walking_lattice_grid import IncrementalGrid, Window
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
@@ -142,7 +137,7 @@ def _seeds(grid: ConfigurationGrid, pose: Pose2D, heading_weight: float, joins,
     cx = spec.lower[0] + (xs + 0.5) * spec.resolution
     cy = spec.lower[1] + (ys + 0.5) * spec.resolution
     d = np.hypot(cx - pose.x, cy - pose.y)
-    turn = np.abs((hs * spec.heading_step - pose.yaw + math.pi) % (2.0 * math.pi) - math.pi)
+    turn = np.abs(wrap_angle(hs * spec.heading_step - pose.yaw))
     cost = d + heading_weight * turn
     keep = d <= ATTACH_RADIUS
     order = np.flatnonzero(keep)[np.argsort(cost[keep], kind="stable")]
@@ -160,56 +155,6 @@ def _seeds(grid: ConfigurationGrid, pose: Pose2D, heading_weight: float, joins,
         if joins(pose, target):
             out.append((int(hs[k]), int(xs[k]), int(ys[k]), float(cost[k])))
     return out
-
-
-def _geodesic(free2d: np.ndarray, sources: dict[tuple[int, int], float], resolution: float) -> np.ndarray:
-    """(wx, wy) 8-connected geodesic distances (m) on the cells of ``free2d`` from ``sources``
-    (cell -> starting cost); inf where unreachable."""
-    wx, wy = free2d.shape
-    grid_index, r0, c0, w0 = floor_graph_edges(free2d, resolution)
-    cells = np.flatnonzero(grid_index.ravel() >= 0)
-    rows, cols, weights = [r0], [c0], [w0]
-    n = cells.size + 1  # one extra node: the super-source joined to every source by its cost
-    src_rows = [n - 1] * len(sources)
-    src_cols = [int(grid_index[c]) for c in sources]
-    src_w = [max(v, 1e-12) for v in sources.values()]
-    rows.append(np.array(src_rows, dtype=np.int64))
-    cols.append(np.array(src_cols, dtype=np.int64))
-    weights.append(np.array(src_w, dtype=float))
-    r = np.concatenate(rows)
-    c = np.concatenate(cols)
-    w = np.concatenate(weights)
-    adjacency = coo_matrix((w, (r, c)), shape=(n, n)).tocsr()
-    dist = dijkstra(adjacency, directed=False, indices=n - 1)
-    out = np.full(wx * wy, np.inf)
-    out[cells] = dist[:-1]
-    return out.reshape(wx, wy)
-
-
-HEURISTIC_BLOCK = 3
-"""The heuristic's 2-D geodesic is computed on blocks of this many cells a side."""
-
-
-def _coarse_geodesic(free2d: np.ndarray, sources: dict[tuple[int, int], float], resolution: float,
-                     block: int = HEURISTIC_BLOCK) -> np.ndarray:
-    """A lower bound (m) on the 8-connected geodesic distance from each cell of ``free2d`` to the
-    ``sources``: the geodesic on blocks of ``block`` x ``block`` cells (a block is free if one of
-    its cells is), less a block diagonal for where the ends lie in their blocks; inf where no
-    block path leads (then no cell path does either)."""
-    if block <= 1:
-        return _geodesic(free2d, sources, resolution)
-    wx, wy = free2d.shape
-    bx, by = -(-wx // block), -(-wy // block)
-    padded = np.zeros((bx * block, by * block), dtype=bool)
-    padded[:wx, :wy] = free2d
-    coarse = padded.reshape(bx, block, by, block).any(axis=(1, 3))
-    coarse_sources: dict[tuple[int, int], float] = {}
-    for (ix, iy), cost in sources.items():
-        key = (ix // block, iy // block)
-        coarse_sources[key] = min(cost, coarse_sources.get(key, math.inf))
-    dist = _geodesic(coarse, coarse_sources, resolution * block)
-    dist = np.maximum(dist - resolution * block * math.sqrt(2.0), 0.0)
-    return np.repeat(np.repeat(dist, block, axis=0), block, axis=1)[:wx, :wy]
 
 
 def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]], heuristic: np.ndarray,
@@ -261,7 +206,7 @@ def _astar(grid: ConfigurationGrid, starts, targets: dict[int, tuple[int, float]
     def pose(state: int) -> tuple[float, float, float]:
         h, rest = divmod(state, plane)
         ix, iy = divmod(rest, wy)
-        yaw = (h * step + math.pi) % (2.0 * math.pi) - math.pi
+        yaw = wrap_angle(h * step)
         return (x0 + ix * res, y0 + iy * res, yaw)
 
     for h, ix, iy, cost in starts:
@@ -417,7 +362,7 @@ def lattice_walk(lattice: IncrementalGrid, present, start: Pose2D, goals: Sequen
                 return joins(Pose2D(*a), Pose2D(*b))
         else:
             cells, motion = grid.free.any(axis=0), None
-        heuristic = _coarse_geodesic(cells, sources, spec.resolution)
+        heuristic = coarse_geodesic(cells, sources, spec.resolution)
         left = None if max_expansions is None else max(max_expansions - expansions, 0)
 
         def disconnected(grid=grid, starts=starts, targets=targets, wx=wx, wy=wy) -> bool:
@@ -470,7 +415,7 @@ def grid_path(grid: ConfigurationGrid, start: Pose2D, goals: Sequence[Pose2D], *
             sources[(ix, iy)] = min(cost, sources.get((ix, iy), math.inf))
     if not starts or not targets:
         return LatticeResult(None, math.inf, 0, "no lattice cell joins an end")
-    heuristic = _coarse_geodesic(grid.free.any(axis=0), sources, grid.spec.resolution)
+    heuristic = coarse_geodesic(grid.free.any(axis=0), sources, grid.spec.resolution)
     states, cost, n, stopped, reached = _astar(grid, starts, targets, heuristic, heading_weight, deadline,
                                                epsilon, max_expansions=max_expansions)
     if states is None:
@@ -493,7 +438,7 @@ def merge_runs(path: np.ndarray) -> np.ndarray:
     if len(path) <= 2:
         return path
     steps = np.diff(path, axis=0)
-    steps[:, 2] = (steps[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+    steps[:, 2] = wrap_angle(steps[:, 2])
     keep = [0]
     for k in range(1, len(path) - 1):
         if not np.allclose(steps[k - 1], steps[k], atol=1e-9):

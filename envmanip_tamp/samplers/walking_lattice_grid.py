@@ -35,14 +35,8 @@ import numpy as np
 from scipy import fft as sp_fft
 
 from envmanip_tamp.samplers.base import stop_if_past
-from envmanip_tamp.samplers.cspace_grid import (
-    ConfigurationGrid,
-    GridSpec,
-    _Convolution,
-    footprint_kernel,
-    grid_inflation,
-    rasterise,
-)
+from envmanip_tamp.samplers.cspace_grid import ConfigurationGrid, grid_inflation
+from envmanip_tamp.samplers.floor_raster import Convolution, GridSpec, footprint_kernel, rasterise
 from envmanip_tamp.world.footprint import Footprint
 
 Window = tuple[int, int, int, int]
@@ -127,7 +121,7 @@ class IncrementalGrid:
             sa = slice(max(a0, 0), min(a0 + r.shape[0], raster.shape[0]))
             sb = slice(max(b0, 0), min(b0 + r.shape[1], raster.shape[1]))
             raster[sa, sb] += r[sa.start - a0:sa.stop - a0, sb.start - b0:sb.stop - b0]
-        convolve = _Convolution(raster)
+        convolve = Convolution(raster)
         base = np.empty((self.bins, nx, ny), dtype=np.int16)
         for h, kernel in enumerate(self._kernels):
             stop_if_past(deadline, "building the walking lattice")

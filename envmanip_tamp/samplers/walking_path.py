@@ -46,7 +46,8 @@ import numpy as np
 
 from envmanip_tamp.backends.ompl_planning import SE2_PLANNERS, plan_se2
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome, TimeLimitReached
-from envmanip_tamp.samplers.cspace_grid import GridSpec
+from envmanip_tamp.samplers.floor_raster import GridSpec
+from envmanip_tamp.samplers.walking_cache import WalkingCache
 from envmanip_tamp.samplers.walking_lattice import (
     EXACT_EXPANSIONS,
     LATTICE_HEADINGS,
@@ -68,7 +69,6 @@ from envmanip_tamp.samplers.walking_world import (
     CHECK_STEP,
     FclWalkingWorld,
     FootprintWalkingWorld,
-    WalkingCache,
     WalkingValidity,
     WalkingWorld,
     disk_reachability,
@@ -264,105 +264,145 @@ def sample_walking_path(
 def _sample_walking_path(world: WalkingWorld, start: Pose2D, goal: Goal, *, rng: np.random.Generator,
                          budget: Budget, ignore: Collection[str], planner: str, cache: WalkingCache | None,
                          prove: bool, step_m: float) -> Outcome[WalkingPath]:
-    t0 = time.perf_counter()
-    deadline = budget.deadline()
-    ignore = frozenset(ignore)
-    region = _as_region(goal)
-    validity = WalkingValidity(world, ignore, cache=cache)
-    radius = validity.radius
-
-    def prove_now() -> PathProof:
-        return path_exists_proof(world, start, region, ignore=ignore, cache=cache, deadline=budget.stop_at)
-
-    def failed(failure: Failure, detail: str) -> Outcome[WalkingPath]:
-        return Outcome.fail(failure, f"{detail} [{validity.checks} checks, {time.perf_counter() - t0:.3f} s]")
-
-    def done(path: np.ndarray, how: str) -> Outcome[WalkingPath]:
-        return Outcome(WalkingPath.from_array(path),
-                       detail=f"{how} [{validity.checks} checks, {time.perf_counter() - t0:.3f} s]")
-
+    search = _WalkSearch(world, start, goal, budget=budget, ignore=ignore, cache=cache, prove=prove)
+    validity = search.validity
     if not validity(start.x, start.y, start.yaw):
-        return failed(Failure.COLLISION, "the robot collides at the start pose")
-    if isinstance(goal, Pose2D) or (region.position_tolerance == 0.0 and region.yaw is not None):
-        candidates = [Pose2D(region.x, region.y, wrap_angle(region.yaw if region.yaw is not None else 0.0))]
-    else:
-        candidates = region.candidates(rng, GOAL_CANDIDATES, prefer_yaw=start.yaw)
+        return search.failed(Failure.COLLISION, "the robot collides at the start pose")
+    candidates = search.candidates(goal, rng)
     goals = [g for g in candidates if validity(g.x, g.y, g.yaw)]
-    cached = _cached_proof(world, start, region, ignore, cache) if prove else None
+    cached = _cached_proof(world, start, search.region, search.ignore, cache) if prove else None
     if cached is not None and cached.no_path:
-        return failed(Failure.PROVEN_NO_PATH, cached.detail)
+        return search.failed(Failure.PROVEN_NO_PATH, cached.detail)
     if not goals:
-        proof = cached or (prove_now() if prove else None)
+        proof = cached or (search.prove_now() if prove else None)
         if proof is not None and proof.no_path:
-            return failed(Failure.PROVEN_NO_PATH, proof.detail)
-        return failed(Failure.NO_PATH, f"none of {len(candidates)} goal poses tried is collision-free")
-
-    s = np.array(start.as_tuple())
-    for g in goals[:1]:
-        straight = np.array([s, g.as_tuple()])
-        if validity.path_valid(straight, step_m) and validity.path_certified(straight):
-            return done(straight, "straight walk")
-
-    proof = cached
+            return search.failed(Failure.PROVEN_NO_PATH, proof.detail)
+        return search.failed(Failure.NO_PATH, f"none of {len(candidates)} goal poses tried is collision-free")
+    straight = np.array([start.as_tuple(), goals[0].as_tuple()])
+    if validity.path_valid(straight, step_m) and validity.path_certified(straight):
+        return search.done(straight, "straight walk")
+    search.proof = cached
     if planner == LATTICE:
-        # the conservative lattice; if it holds no path on the whole floor (and the inscribed disc
-        # can pass), the lattice with the passages the conservative grid closes checked exactly;
-        # then the complete check, which may prove that no walk exists; then RRT-Connect
+        found = search.on_lattice(goals)
+        if found is not None:
+            return found
+        planner = "rrtconnect"
+    return search.with_planner(goals, planner, step_m)
+
+
+class _WalkSearch:
+    """One call of `sample_walking_path`: its inputs, the validity checks, the complete check's
+    proof once made (`proof`), and the stages after the straight walk: the lattice
+    (`on_lattice`) and an OMPL planner (`with_planner`)."""
+
+    def __init__(self, world: WalkingWorld, start: Pose2D, goal: Goal, *, budget: Budget,
+                 ignore: Collection[str], cache: WalkingCache | None, prove: bool) -> None:
+        self.t0 = time.perf_counter()
+        self.world, self.start, self.budget, self.cache, self.prove = world, start, budget, cache, prove
+        self.deadline = budget.deadline()
+        self.ignore = frozenset(ignore)
+        self.region = _as_region(goal)
+        self.validity = WalkingValidity(world, self.ignore, cache=cache)
+        self.proof: PathProof | None = None
+
+    def prove_now(self) -> PathProof:
+        return path_exists_proof(self.world, self.start, self.region, ignore=self.ignore, cache=self.cache,
+                                 deadline=self.budget.stop_at)
+
+    def failed(self, failure: Failure, detail: str) -> Outcome[WalkingPath]:
+        return Outcome.fail(failure, f"{detail} [{self.validity.checks} checks, "
+                                     f"{time.perf_counter() - self.t0:.3f} s]")
+
+    def done(self, path: np.ndarray, how: str) -> Outcome[WalkingPath]:
+        return Outcome(WalkingPath.from_array(path),
+                       detail=f"{how} [{self.validity.checks} checks, {time.perf_counter() - self.t0:.3f} s]")
+
+    def candidates(self, goal: Goal, rng: np.random.Generator) -> list[Pose2D]:
+        """The goal poses to try: the goal itself when it is one pose, else a sample of its region."""
+        region = self.region
+        if isinstance(goal, Pose2D) or (region.position_tolerance == 0.0 and region.yaw is not None):
+            return [Pose2D(region.x, region.y, wrap_angle(region.yaw if region.yaw is not None else 0.0))]
+        return region.candidates(rng, GOAL_CANDIDATES, prefer_yaw=self.start.yaw)
+
+    def _prove_once(self) -> Outcome[WalkingPath] | None:
+        """Run the complete check if it is asked for and has not run; its failure if it proves
+        that no walk exists."""
+        if self.prove and self.proof is None:
+            self.proof = self.prove_now()
+            if self.proof.no_path:
+                return self.failed(Failure.PROVEN_NO_PATH, self.proof.detail)
+        return None
+
+    def on_lattice(self, goals: list[Pose2D]) -> Outcome[WalkingPath] | None:
+        """The conservative lattice; if it holds no path on the whole floor (and the inscribed
+        disc can pass), the lattice with the passages the conservative grid closes checked
+        exactly; then the complete check, which may prove that no walk exists. None: go on
+        with RRT-Connect."""
+        world, start, budget = self.world, self.start, self.budget
         for exact in (False, True):
-            found = _lattice_walk(world, start, goals, validity, cache, budget, ignore, exact, deadline)
+            found = _lattice_walk(world, start, goals, self.validity, self.cache, budget, self.ignore, exact,
+                                  self.deadline)
             if found.path is not None:
-                return done(found.path, found.how)
+                return self.done(found.path, found.how)
             log.debug("walk %s -> %s: %s", start, goals[0], found.how)
             if budget.expired():
-                return failed(Failure.BUDGET, f"time limit reached while searching the walking lattice ({found.how})")
-            if found.stopped and time.perf_counter() >= deadline:
-                return failed(Failure.NO_PATH, f"the walking lattice ran out of its budget ({found.how})")
-            if prove and not exact and not any(map(disk_reachability(world, start, ignore=ignore, cache=cache),
-                                                   goals)):
-                return failed(Failure.PROVEN_NO_PATH,
-                              f"no walking path exists: the disc inscribed in the robot's footprint "
-                              f"(radius {min(world.footprint) / 2.0:g} m) cannot get from the start to the goal")
-            if prove and exact and proof is None:
+                return self.failed(Failure.BUDGET,
+                                   f"time limit reached while searching the walking lattice ({found.how})")
+            if found.stopped and time.perf_counter() >= self.deadline:
+                return self.failed(Failure.NO_PATH, f"the walking lattice ran out of its budget ({found.how})")
+            if self.prove and not exact and not any(map(disk_reachability(world, start, ignore=self.ignore,
+                                                                          cache=self.cache), goals)):
+                return self.failed(Failure.PROVEN_NO_PATH,
+                                   f"no walking path exists: the disc inscribed in the robot's footprint "
+                                   f"(radius {min(world.footprint) / 2.0:g} m) cannot get from the start to "
+                                   f"the goal")
+            if exact:
                 # the complete check only once the exact lattice found nothing either: the usual
                 # reason the conservative grid has no path is a stance it shuts in, which the
                 # exact lattice walks out of at less than the check's cost
-                proof = prove_now()
-                if proof.no_path:
-                    return failed(Failure.PROVEN_NO_PATH, proof.detail)
-        planner = "rrtconnect"
-    resolution = step_m
-    goal_list = [g.as_tuple() for g in goals]
-    validity.exempt = ((start.x, start.y), *((g.x, g.y) for g in goals))
-    for attempt in range(max(1, budget.attempts)):
-        remaining = deadline - time.perf_counter()
-        if remaining <= 0.0 and attempt > 0:
-            break
-        # the first runs plan on the clearance field alone (strict), later ones ask the world
-        validity.strict = attempt < STRICT_ATTEMPTS
-        cap = (STRICT_CHECKS if validity.strict
-               else FIRST_ATTEMPT_CHECKS * 2 ** (attempt - STRICT_ATTEMPTS))
-        plan = plan_se2(validity, start.as_tuple(), goal_list, world.bounds, planner=planner,
-                        time_limit_s=max(remaining, 0.0), max_checks=cap,
-                        validity_resolution_m=resolution, heading_weight_m=radius, range_m=PLANNER_RANGE,
-                        motion_valid=lambda a, b: validity.motion_valid(a, b, resolution))
-        validity.strict = False
-        if plan.exact:
-            for path, how in ((plan.path, "planned, shortcut"), (plan.raw_path, "planned")):
-                if validity.path_certified(path):
-                    mode = "clearance field" if attempt < STRICT_ATTEMPTS else "collision checks"
-                    return done(pulled_taut(validity, path), f"{how}, pulled taut ({plan.planner} on the {mode}, "
-                                                             f"run {attempt + 1})")
-            resolution /= 2.0  # it failed validation: plan again, checking motions finer
-            continue
-        if prove and proof is None and attempt + 1 >= STRICT_ATTEMPTS + PROVE_AFTER_ATTEMPTS:
-            proof = prove_now()
-            if proof.no_path:
-                return failed(Failure.PROVEN_NO_PATH, proof.detail)
-    if prove and proof is None:
-        proof = prove_now()
-        if proof.no_path:
-            return failed(Failure.PROVEN_NO_PATH, proof.detail)
-    why = f"; {proof.detail}" if proof is not None else ""
-    if budget.expired():
-        return failed(Failure.BUDGET, f"time limit reached while planning a walk{why}")
-    return failed(Failure.NO_PATH, f"the planner found no path within its budget{why}")
+                proven = self._prove_once()
+                if proven is not None:
+                    return proven
+        return None
+
+    def with_planner(self, goals: list[Pose2D], planner: str, step_m: float) -> Outcome[WalkingPath]:
+        """OMPL's ``planner`` runs, first on the clearance field alone, then with the world's
+        checks, each path certified and pulled taut; the complete check after a few failures."""
+        validity, start, budget = self.validity, self.start, self.budget
+        resolution = step_m
+        goal_list = [g.as_tuple() for g in goals]
+        validity.exempt = ((start.x, start.y), *((g.x, g.y) for g in goals))
+        for attempt in range(max(1, budget.attempts)):
+            remaining = self.deadline - time.perf_counter()
+            if remaining <= 0.0 and attempt > 0:
+                break
+            # the first runs plan on the clearance field alone (strict), later ones ask the world
+            validity.strict = attempt < STRICT_ATTEMPTS
+            cap = (STRICT_CHECKS if validity.strict
+                   else FIRST_ATTEMPT_CHECKS * 2 ** (attempt - STRICT_ATTEMPTS))
+            plan = plan_se2(validity, start.as_tuple(), goal_list, self.world.bounds, planner=planner,
+                            time_limit_s=max(remaining, 0.0), max_checks=cap,
+                            validity_resolution_m=resolution, heading_weight_m=validity.radius,
+                            range_m=PLANNER_RANGE,
+                            motion_valid=lambda a, b, resolution=resolution: validity.motion_valid(a, b, resolution))
+            validity.strict = False
+            if plan.exact:
+                for path, how in ((plan.path, "planned, shortcut"), (plan.raw_path, "planned")):
+                    if validity.path_certified(path):
+                        mode = "clearance field" if attempt < STRICT_ATTEMPTS else "collision checks"
+                        return self.done(pulled_taut(validity, path),
+                                         f"{how}, pulled taut ({plan.planner} on the {mode}, run {attempt + 1})")
+                resolution /= 2.0  # it failed validation: plan again, checking motions finer
+                continue
+            if attempt + 1 >= STRICT_ATTEMPTS + PROVE_AFTER_ATTEMPTS:
+                proven = self._prove_once()
+                if proven is not None:
+                    return proven
+        proven = self._prove_once()
+        if proven is not None:
+            return proven
+        proof = self.proof
+        why = f"; {proof.detail}" if proof is not None else ""
+        if budget.expired():
+            return self.failed(Failure.BUDGET, f"time limit reached while planning a walk{why}")
+        return self.failed(Failure.NO_PATH, f"the planner found no path within its budget{why}")

@@ -16,8 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envmanip_tamp.samplers.cspace_grid import ConfigurationGrid, GridSpec, build_grid, window_around
-from envmanip_tamp.samplers.walking_world import WalkingCache, WalkingWorld
+from envmanip_tamp.samplers.cspace_grid import ConfigurationGrid, build_grid, window_around
+from envmanip_tamp.samplers.floor_raster import GridSpec
+from envmanip_tamp.samplers.walking_cache import WalkingCache
+from envmanip_tamp.samplers.walking_world import WalkingWorld
 from envmanip_tamp.samplers.walks import Goal, GoalRegion
 from envmanip_tamp.world.shapes import Pose2D
 

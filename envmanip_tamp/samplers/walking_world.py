@@ -4,37 +4,26 @@
 backend (`envmanip_tamp.backends.fcl_collision.FclCollisionWorld`) and `FootprintWalkingWorld`
 is an exact pure-Python world (separating axis tests of `envmanip_tamp.world.footprint`) for
 tests. `WalkingValidity` answers "may the robot stand here / walk straight from here to
-there?" for one set of ignored objects: a clearance field (`envmanip_tamp.samplers.cspace_grid`)
+there?" for one set of ignored objects: a clearance field (`envmanip_tamp.samplers.clearance`)
 decides most poses in a fraction of a microsecond, the world the rest. `WalkingCache` keeps
-clearance fields and configuration grids by obstacle geometry across queries.
+clearance fields and configuration grids by obstacle geometry across queries
+(`envmanip_tamp.samplers.walking_cache`).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections import OrderedDict
 from collections.abc import Callable, Collection, Mapping, Sequence
 from typing import Protocol
 
 import numpy as np
 
-from envmanip_tamp.samplers.cspace_grid import (
-    ClearanceField,
-    ConfigurationGrid,
-    FootprintFilter,
-    GridSpec,
-    build_clearance_field,
-    build_grid,
-)
-from envmanip_tamp.samplers.walking_lattice_grid import IncrementalGrid
+from envmanip_tamp.samplers.clearance import FootprintFilter, build_clearance_field
+from envmanip_tamp.samplers.walking_cache import Bounds, WalkingCache
 from envmanip_tamp.world.footprint import Footprint, overlaps, separation
-from envmanip_tamp.world.shapes import Pose2D
+from envmanip_tamp.world.se2 import CHECK_STEP, Pose2D, wrap_angle
 
-Bounds = tuple[tuple[float, float], tuple[float, float]]
-
-CHECK_STEP = 0.02
-"""Motion check step (m, SE(2) distance): no point of the footprint moves farther between two
-checked poses of a straight move."""
 CERTIFY_STEP = 0.0005
 """Where the footprint touches an obstacle, certification advances by this much (m)."""
 CERTIFY_MAX_STEPS = 20_000
@@ -191,114 +180,6 @@ class FootprintWalkingWorld:
         return [fp for name, fp in self.obstacles.items() if name not in ignore]
 
 
-def _geometry_key(footprints: Sequence[Footprint]) -> tuple:
-    keys = []
-    for fp in footprints:
-        shape = np.round(fp.vertices, 9).tobytes() if fp.vertices is not None else round(float(fp.radius), 9)
-        keys.append((round(fp.centre[0], 9), round(fp.centre[1], 9), shape))
-    return tuple(sorted(keys))
-
-
-def _nbytes(value: object) -> int:
-    """Bytes a cached clearance field or configuration grid holds (its arrays, and a field's
-    list of distances once made: about 32 bytes an entry)."""
-    if isinstance(value, ConfigurationGrid):
-        return value.nbytes
-    if isinstance(value, ClearanceField):
-        return value.distance.nbytes + (32 * value.distance.size if "list" in value._memo else 0)
-    return 0
-
-
-class WalkingCache:
-    """Clearance fields and configuration grids by obstacle geometry, least recently used
-    first out. One per planning run.
-
-    Each store is bounded by a count and by the bytes its values hold (``max_field_bytes``,
-    ``max_grid_bytes``): a whole-floor grid of a 30 m x 30 m floor at 2 cm and 64 bins
-    holds 150 MB, and 450 MB more once labelled. The value just made is always kept, even
-    alone over the bound."""
-
-    def __init__(self, max_fields: int = 32, max_grids: int = 16, max_patches: int = 4096, *,
-                 max_field_bytes: int = 400_000_000, max_grid_bytes: int = 800_000_000) -> None:
-        self._fields: OrderedDict[tuple, ClearanceField] = OrderedDict()
-        self._grids: OrderedDict[tuple, ConfigurationGrid] = OrderedDict()
-        self._patches: dict = {}
-        self.max_fields, self.max_grids, self.max_patches = max_fields, max_grids, max_patches
-        self.max_field_bytes, self.max_grid_bytes = max_field_bytes, max_grid_bytes
-        self._lattice: tuple[tuple, IncrementalGrid] | None = None
-
-    @staticmethod
-    def _get(store: OrderedDict, key: tuple, make: Callable[[], object], limit: int, max_bytes: int):
-        if key in store:
-            store.move_to_end(key)
-            return store[key]
-        # values grow after they are stored (labels, lists): the bound is applied before the
-        # new value joins, counting what the others hold now, and again once it has
-        WalkingCache._evict(store, limit - 1, max_bytes)
-        value = make()
-        store[key] = value
-        WalkingCache._evict(store, limit, max_bytes)
-        return value
-
-    @staticmethod
-    def _evict(store: OrderedDict, limit: int, max_bytes: int) -> None:
-        """Drop the least recently used values until at most ``limit`` are left and they hold
-        at most ``max_bytes`` (the most recent one stays, whatever it holds)."""
-        total = sum(_nbytes(v) for v in store.values())
-        while len(store) > limit or (total > max_bytes and len(store) > 1):
-            _, old = store.popitem(last=False)
-            total -= _nbytes(old)
-
-    def nbytes(self) -> int:
-        """Bytes held by the cached fields, grids and the lattice."""
-        held = sum(_nbytes(v) for store in (self._fields, self._grids) for v in store.values())
-        return held + (self._lattice[1].nbytes if self._lattice is not None else 0)
-
-    def field(self, obstacles: Sequence[Footprint], bounds: Bounds) -> ClearanceField:
-        key = (_geometry_key(obstacles), bounds)
-        if len(self._patches) > self.max_patches:
-            self._patches.clear()
-
-        def make() -> ClearanceField:
-            return build_clearance_field(obstacles, bounds, patches=self._patches)
-
-        return self._get(self._fields, key, make, self.max_fields, self.max_field_bytes)
-
-    def grid(self, obstacles: Sequence[Footprint], spec: GridSpec, footprint: tuple[float, float],
-             mode: str, *, deadline: float | None = None,
-             window: tuple[int, int, int, int] | None = None, clearance: float = 0.0) -> ConfigurationGrid:
-        """The grid (of a ``window`` of ``spec``'s cells; ``clearance``: see `build_grid`), built
-        if it is not cached (``deadline``: see `build_grid`)."""
-        key = (_geometry_key(obstacles), spec, footprint, mode, window, clearance)
-        return self._get(self._grids, key,
-                         lambda: build_grid(obstacles, spec, footprint, mode=mode, deadline=deadline,
-                                            window=window, clearance=clearance),
-                         self.max_grids, self.max_grid_bytes)
-
-    def lattice(self, world: WalkingWorld, spec: GridSpec, *, deadline: float | None = None) -> IncrementalGrid:
-        """The conservative grid counts of ``world`` on ``spec`` (`IncrementalGrid`), built on
-        first use from the fixed geometry and the movable objects where they stand then, and
-        kept for the run (every arrangement of the objects is derived from it)."""
-        fixed = world.fixed_footprints()
-        key = (_geometry_key(fixed), spec, tuple(world.footprint))
-        if self._lattice is None or self._lattice[0] != key:
-            self._lattice = (key, IncrementalGrid(spec, world.footprint, fixed, world.movable_footprints(),
-                                                  deadline=deadline))
-        return self._lattice[1]
-
-    def cached_grid(self, obstacles: Sequence[Footprint], spec: GridSpec, footprint: tuple[float, float],
-                    mode: str, *, window: tuple[int, int, int, int] | None = None) -> ConfigurationGrid | None:
-        """The grid if it is in the cache (never builds one)."""
-        return self._grids.get((_geometry_key(obstacles), spec, footprint, mode, window, 0.0))
-
-    def cached_grids(self, obstacles: Sequence[Footprint], spec: GridSpec, footprint: tuple[float, float],
-                     mode: str) -> list[ConfigurationGrid]:
-        """Every cached grid of these obstacles, of the whole floor or a window of it, most
-        recently used first (never builds one)."""
-        prefix = (_geometry_key(obstacles), spec, footprint, mode)
-        return [g for k, g in reversed(self._grids.items()) if k[:4] == prefix]
-
-
 def disk_reachability(world: WalkingWorld, start: Pose2D, *, ignore: Collection[str] = (),
                       cache: WalkingCache | None = None) -> Callable[[Pose2D], bool]:
     """A cheap screen of where the robot standing at ``start`` might walk with ``ignore``
@@ -434,7 +315,7 @@ class WalkingValidity:
         ax, ay, at = float(a[0]), float(a[1]), float(a[2])
         bx, by = float(b[0]), float(b[1])
         dx, dy = bx - ax, by - ay
-        dt = (float(b[2]) - at + math.pi) % (2.0 * math.pi) - math.pi
+        dt = wrap_angle(float(b[2]) - at)
         total = math.hypot(dx, dy) + self.radius * abs(dt)
         return ax, ay, at, dx, dy, dt, total, self._inside(ax, ay) and self._inside(bx, by)
 
@@ -464,7 +345,7 @@ class WalkingValidity:
             if verdict < 0.0:
                 return False
             if verdict == 0.0:
-                yaw = (t + math.pi) % (2.0 * math.pi) - math.pi
+                yaw = wrap_angle(t)
                 if not (self._undecided(x, y, yaw) if use_field else self._exact(x, y, yaw)):
                     return False
             if u >= 1.0:
@@ -488,7 +369,7 @@ class WalkingValidity:
             if advance < 0.0:
                 return False
             if advance == 0.0:
-                pose = Pose2D(x, y, (t + math.pi) % (2.0 * math.pi) - math.pi)
+                pose = Pose2D(x, y, wrap_angle(t))
                 self.exact += 1
                 advance = self.world.footprint_clearance(pose, ignore=self.ignore)
                 if advance <= CERTIFY_STEP:
@@ -506,7 +387,7 @@ class WalkingValidity:
         path = np.asarray(path, dtype=float).reshape(-1, 3)
         if not self(*map(float, path[0])):
             return False
-        return all(self.motion_certified(p, q) for p, q in zip(path[:-1], path[1:]))
+        return all(self.motion_certified(p, q) for p, q in itertools.pairwise(path))
 
     def path_valid(self, path: np.ndarray, step: float | None = None) -> bool:
         """Whether every straight move of the (N, 3) waypoints ``path`` is valid (`motion_valid`),
@@ -514,4 +395,4 @@ class WalkingValidity:
         path = np.asarray(path, dtype=float).reshape(-1, 3)
         if not self(*map(float, path[0])):
             return False
-        return all(self.motion_valid(p, q, step) for p, q in zip(path[:-1], path[1:]))
+        return all(self.motion_valid(p, q, step) for p, q in itertools.pairwise(path))

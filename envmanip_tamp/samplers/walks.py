@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envmanip_tamp.samplers.walking_world import CHECK_STEP
-from envmanip_tamp.world.shapes import Pose2D, wrap_angle
+from envmanip_tamp.world.se2 import CHECK_STEP, Pose2D, wrap_angle
+from envmanip_tamp.world.se2 import densify as se2_densify
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,7 +82,7 @@ class WalkingPath:
         a = np.asarray(array, dtype=float).reshape(-1, 3)
         steps = np.diff(a, axis=0)
         length = float(np.hypot(steps[:, 0], steps[:, 1]).sum()) if len(a) > 1 else 0.0
-        turning = float(np.abs(_wrap(steps[:, 2])).sum()) if len(a) > 1 else 0.0
+        turning = float(np.abs(wrap_angle(steps[:, 2])).sum()) if len(a) > 1 else 0.0
         waypoints = tuple((float(x), float(y), wrap_angle(float(t))) for x, y, t in a)
         return cls(waypoints, length, turning)
 
@@ -102,29 +102,12 @@ class WalkingPath:
         return self.length_m + heading_weight_m * self.turning_rad
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def densify(path: WalkingPath | np.ndarray, step_m: float = CHECK_STEP, radius_m: float = 0.36) -> np.ndarray:
-    """The (N, 3) poses of ``path`` so close that no point within ``radius_m`` (m) of the
-    robot's centre moves more than ``step_m`` (m) from one to the next: each straight move
-    is split in ``ceil((|dxy| + radius_m |dyaw|) / step_m)`` equal steps, the heading turning
-    the short way. The waypoints are among the poses; yaw is wrapped into [-pi, pi)."""
-    a = path.as_array() if isinstance(path, WalkingPath) else np.asarray(path, dtype=float).reshape(-1, 3)
-    if len(a) < 2:
-        return a.copy()
-    pieces = [a[:1]]
-    for p, q in zip(a[:-1], a[1:]):
-        dyaw = float(_wrap(np.array(q[2] - p[2])))
-        d = math.hypot(q[0] - p[0], q[1] - p[1]) + radius_m * abs(dyaw)
-        n = max(1, math.ceil(d / step_m - 1e-9))
-        t = np.arange(1, n + 1)[:, None] / n
-        seg = p + t * np.array([q[0] - p[0], q[1] - p[1], dyaw])
-        pieces.append(seg)
-    out = np.concatenate(pieces)
-    out[:, 2] = _wrap(out[:, 2])
-    return out
+    """`envmanip_tamp.world.se2.densify` of a walking path or (N, 3) waypoints: poses so close
+    that no point within ``radius_m`` (m) of the robot's centre moves more than ``step_m`` (m)
+    from one to the next."""
+    a = path.as_array() if isinstance(path, WalkingPath) else path
+    return se2_densify(a, step_m, radius_m)
 
 
 def check_path(path: WalkingPath | np.ndarray, is_valid: Callable[[float, float, float], bool],

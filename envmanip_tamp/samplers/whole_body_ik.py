@@ -44,7 +44,7 @@ from envmanip_tamp.backends.whole_body_ik import (
     supporting_joints,
 )
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
-from envmanip_tamp.samplers.reachable_area import ReachableArea, to_stance_frame
+from envmanip_tamp.samplers.reach_map import ReachableArea, to_stance_frame
 from envmanip_tamp.world.object_types import GraspSpec
 from envmanip_tamp.world.robot import SIDES
 from envmanip_tamp.world.shapes import Pose2D

@@ -50,7 +50,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from envmanip_tamp.samplers.base import TimeLimitReached
+from envmanip_tamp.samplers.base import TIME_LIMIT, TimeLimitReached, past
 from envmanip_tamp.samplers.walking_path import GoalRegion, path_exists_proof
 from envmanip_tamp.strategies.binding import (
     BindingFailed,
@@ -60,9 +60,9 @@ from envmanip_tamp.strategies.binding import (
     refinement_of,
 )
 from envmanip_tamp.strategies.context import PlanningContext
+from envmanip_tamp.strategies.domain_terms import GOAL_PREDICATE, SceneObjects, initial_facts, moves_object
 from envmanip_tamp.strategies.knowledge import GOAL, START, Knowledge, derive_roles
 from envmanip_tamp.strategies.optimism import optimistic_layer
-from envmanip_tamp.strategies.refine import TIME_LIMIT, past
 from envmanip_tamp.strategies.streams import (
     ConfValue,
     GraspValue,
@@ -74,7 +74,7 @@ from envmanip_tamp.strategies.task_graph_model import GOAL as GOAL_NODE
 from envmanip_tamp.strategies.task_graph_model import START as START_NODE
 from envmanip_tamp.strategies.task_graph_model import TaskGraph
 from envmanip_tamp.symbolic import model as m
-from envmanip_tamp.symbolic.costs import cost_criterion
+from envmanip_tamp.symbolic.costs import COSTS, cost_criterion
 from envmanip_tamp.symbolic.problem import Problem
 from envmanip_tamp.symbolic.search import plan_search
 from envmanip_tamp.symbolic.successors import GroundAction
@@ -82,7 +82,7 @@ from envmanip_tamp.symbolic.successors import GroundAction
 log = logging.getLogger(__name__)
 
 FAILED = "failed"
-"""The status of a search that gave up without a proof (contract section 3): only the
+"""The status of a search that gave up without a proof (`docs/contract.md` section 3): only the
 complete check with every movable object removed may say ``unsolvable``."""
 
 MAX_LEVEL = 6
@@ -102,18 +102,23 @@ walking (the plan reports the true distance): sampled walks are several per cent
 than the shortest ones, and a displacement that saves less than this is a manipulation
 for nothing."""
 
+WALKING = COSTS["distance"].fluents[0]
+"""The metric fluent of walking distance (the ``distance`` criterion's)."""
+
 
 @dataclass(frozen=True, slots=True)
 class _SearchCost:
     """The criterion's cost vector of an action, with `DISPLACEMENT_PENALTY_M` added to
-    the walking distance when it is the first term."""
+    the walking distance when it is the first term and the action is a displacement (its
+    schema in the domain puts an object somewhere: `domain_terms.moves_object`)."""
 
     criterion: object
+    displacements: frozenset[str] = frozenset()
 
     def __call__(self, action: GroundAction) -> tuple[float, ...]:
         vector = self.criterion(action)
-        if self.criterion.fluents[0] == "walk-distance" and action.increments.get("displacements"):
-            return (vector[0] + DISPLACEMENT_PENALTY_M * action.increments["displacements"], *vector[1:])
+        if self.criterion.fluents[0] == WALKING and action.name in self.displacements:
+            return (vector[0] + DISPLACEMENT_PENALTY_M, *vector[1:])
         return vector
 
     @property
@@ -141,9 +146,10 @@ def solve_backtrack(ctx: PlanningContext, cost: str, *, deadline: float) -> Stra
                                                 f"{proof.detail}", None)
         graph = context_task_graph(ctx, deadline)
         with ctx.collision.saved():
-            return _search(ctx, ctx.domain, _SearchCost(cost_criterion(cost)), deadline, graph)
+            moving = frozenset(a.name for a in ctx.domain.actions if moves_object(a))
+            return _search(ctx, ctx.domain, _SearchCost(cost_criterion(cost), moving), deadline, graph)
     except TimeLimitReached as stop:
-        return StrategyResult("timeout", f"{TIME_LIMIT} {str(stop).removeprefix(TIME_LIMIT).strip()}", None)
+        return StrategyResult("timeout", str(stop), None)
 
 
 def _initial_knowledge(ctx: PlanningContext, domain: m.Domain, deadline: float | None = None) -> Knowledge:
@@ -155,18 +161,17 @@ def _initial_knowledge(ctx: PlanningContext, domain: m.Domain, deadline: float |
     k.sources.add(START)
     k.targets.add(GOAL)
     k.node.update({START: START_NODE, GOAL: GOAL_NODE})
-    k.init |= {("robot-at", START), ("hand-empty",)}
+    grasps: dict[str, tuple[str, ...]] = {}
     for obj in scene.movable:
         k.types[obj.name] = obj.type.name
         k.values[obj.name] = obj.name
-        k.numeric[("mass", obj.name)] = float(obj.mass)
-        k.numeric[("workload-factor", obj.name)] = float(obj.type.workload_factor)
-        pose = k.add("p", "pose", PoseValue(obj.name, obj.pose))
-        k.initial_pose[obj.name] = pose
-        k.init.add(("object-at", obj.name, pose))
-        for spec in obj.type.grasps:
-            g = k.add("g", "grasp", GraspValue(obj.name, spec))
-            k.facts.add(("grasp-of", obj.name, g))
+        k.initial_pose[obj.name] = k.add("p", "pose", PoseValue(obj.name, obj.pose))
+        grasps[obj.name] = tuple(k.add("g", "grasp", GraspValue(obj.name, spec)) for spec in obj.type.grasps)
+    objects = SceneObjects(START, GOAL, dict(k.initial_pose), grasps, {o.name: o for o in scene.movable})
+    fluents, facts, numeric = initial_facts(domain, objects)
+    k.init |= fluents
+    k.facts |= facts
+    k.numeric.update(numeric)
     return k
 
 
@@ -190,7 +195,7 @@ def _search(ctx: PlanningContext, domain: m.Domain, criterion, deadline: float,
             return StrategyResult("timeout", f"{TIME_LIMIT} after {round_} skeleton(s), level {level}", None)
         layer = optimistic_layer(k, level, deadline)
         problem = Problem(domain, {**k.types, **layer.objects}, frozenset(k.init | k.facts | layer.facts),
-                          {**k.numeric, **layer.numeric}, m.Atom("robot-at", (GOAL,)), source="<backtrack>")
+                          {**k.numeric, **layer.numeric}, m.Atom(GOAL_PREDICATE, (GOAL,)), source="<backtrack>")
         result = plan_search(problem, criterion, heuristic="hmax", max_expansions=MAX_EXPANSIONS, deadline=deadline)
         if past(deadline):
             return StrategyResult("timeout", f"{TIME_LIMIT} while searching for a skeleton (round {round_}, "

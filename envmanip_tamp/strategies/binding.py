@@ -6,11 +6,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from envmanip_tamp.plan.model import DisplaceStep, GraspStep, ReleaseStep, Step, WalkStep
+from envmanip_tamp.plan.model import Step, WalkStep
+from envmanip_tamp.samplers.base import TIME_LIMIT, past
+from envmanip_tamp.strategies.action_steps import action_step, bound_action
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.knowledge import GOAL, GRASP_GROUPED, Instance, Knowledge
+from envmanip_tamp.strategies.domain_terms import GOAL_PREDICATE, OBJECT_AT, moves_object
+from envmanip_tamp.strategies.knowledge import GOAL, Instance, Knowledge
 from envmanip_tamp.strategies.optimism import Layer
-from envmanip_tamp.strategies.refine import TIME_LIMIT, Refinement, past
+from envmanip_tamp.strategies.refine import Refinement
 from envmanip_tamp.strategies.streams import (
     ConfValue,
     PathValue,
@@ -53,11 +56,12 @@ class _Binder:
             raise BindingFailed(f"{real} has no call left at level {self.level}")
         extra: dict = {}
         covered: list[tuple] = []
-        if inst.sampler.name == "displacing-location":
+        entry = self.k.entry(inst.sampler.name)
+        if entry.plan_context:
             extra["keep_free"] = self.later_sweeps()
             extra["moved"] = self.moved_from_now()
             extra["walked_from"] = self.walked_from()
-        elif inst.sampler.name in GRASP_GROUPED:
+        if entry.inputs.grasp_grouped:
             covered = self.k.alternatives(real, self.level)
             extra["alternatives"] = [self.k.values[key[1][2]] for key in covered]
         outputs = self.k.evaluate(real, self.context, self.level, **extra)
@@ -65,7 +69,7 @@ class _Binder:
             self.k.calls[key] = self.k.calls.get(key, 0) + 1
         if outputs is None:
             raise BindingFailed(f"{real} failed")
-        if covered and not any(f[0] == "stance" and f[1:4] == real.inputs and f[4] == outputs[0]
+        if covered and not any(f[0] == entry.certifies and f[1:4] == real.inputs and f[4] == outputs[0]
                                for f in self.k.facts):
             raise BindingFailed(f"{real}: the stance found is for another grasp")
         for optimistic, actual in zip(self.layer.made[inst.key], outputs):
@@ -76,14 +80,15 @@ class _Binder:
         """Where the robot stood before its last walk (the walk to the goal the
         displacement keeps free starts there, paper VII-A), or None."""
         for action in reversed(self.plan[:self.index]):
-            if action.name == "walk":
+            if action_step(action.name).step == WalkStep.action:
                 value = self.k.values.get(self.mapping.get(action.args[0], action.args[0]))
                 return value.pose if isinstance(value, ConfValue) else None
         return None
 
     def moved_from_now(self) -> tuple[str, ...]:
         """The objects the skeleton displaces from the current action on."""
-        return tuple(sorted({a.args[0] for a in self.plan[self.index:] if a.name == "displace"}))
+        domain = self.k.domain
+        return tuple(sorted({a.args[0] for a in self.plan[self.index:] if moves_object(domain.action(a.name))}))
 
     def later_sweeps(self) -> list:
         """The corridors of the real paths later actions of the skeleton take."""
@@ -132,13 +137,13 @@ class _Checker:
         size = len(self.k.facts) + len(self.k.values)
         if self._task is None or size != self._size:
             problem = Problem(self.k.domain, dict(self.k.types), frozenset(self.k.init | self.k.facts),
-                              dict(self.k.numeric), m.Atom("robot-at", (GOAL,)), source="<backtrack>")
+                              dict(self.k.numeric), m.Atom(GOAL_PREDICATE, (GOAL,)), source="<backtrack>")
             self._task, self._size = Task(problem), size
         return self._task
 
     def context(self) -> dict:
         """Where each object stands in the current state."""
-        return {a[1]: self.k.values[a[2]].pose for a in self.atoms if a[0] == "object-at"}
+        return {a[1]: self.k.values[a[2]].pose for a in self.atoms if a[0] == OBJECT_AT}
 
     def step(self, name: str, args: tuple[str, ...]) -> None:
         """Apply ``(name args)`` if it is applicable in the current state, else raise."""
@@ -151,7 +156,7 @@ class _Checker:
         raise BindingFailed(f"({name} {' '.join(args)}) is not applicable with the values found")
 
     def goal_reached(self) -> bool:
-        return ("robot-at", GOAL) in self.atoms
+        return (GOAL_PREDICATE, GOAL) in self.atoms
 
 
 def check_motions(k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]],
@@ -183,35 +188,17 @@ def check_plan(ctx: PlanningContext, k: Knowledge, bound: Sequence[tuple[str, tu
 
 
 def refinement_of(k: Knowledge, bound: Sequence[tuple[str, tuple[str, ...]]]) -> Refinement:
-    """The plan steps of a bound plan and its measures."""
+    """The plan steps of a bound plan and its measures: each action becomes a step by its
+    entry in `envmanip_tamp.strategies.action_steps` (`KeyError` for an action without one:
+    ``envmanip check`` rejects such a domain)."""
     steps: list[Step] = []
     displaced: list[str] = []
     walked = workload = 0.0
     for name, args in bound:
-        text = "(" + " ".join((name, *args)) + ")"
-        values = {a: k.values.get(a) for a in args}
-        paths = [v for v in values.values() if isinstance(v, PathValue)]
-        trajs = [v for v in values.values() if isinstance(v, TrajValue)]
-        if name == "walk":
-            steps.append(WalkStep(text, paths[0].waypoints))
-            walked += paths[0].length_m
-        elif name == "grasp":
-            conf = next(v for v in values.values() if isinstance(v, ConfValue))
-            steps.append(GraspStep(text, args[0], conf.pose.as_tuple(),
-                                   tuple(map(tuple, trajs[0].motion.joints()))))
-        elif name == "displace":
-            obj = args[0]
-            p1, p2 = k.values[args[1]], k.values[args[2]]
-            carry = paths[0]
-            steps.append(DisplaceStep(text, obj, p1.pose.as_tuple(), p2.pose.as_tuple(), carry.waypoints,
-                                      tuple(p.as_tuple() for p in carry.object_path),
-                                      tuple(map(tuple, trajs[0].motion.joints()))))
-            walked += carry.length_m
-            movable = k.world.ctx.scene.movable_named(obj)
-            workload += movable.workload
-            displaced.append(obj)
-        elif name == "release":
-            steps.append(ReleaseStep(text, args[0], tuple(map(tuple, trajs[0].motion.joints()))))
-        else:
-            raise ValueError(f"the plan model has no step for action '{name}'")
+        piece = action_step(name).build(bound_action(k.domain, name, args, [k.values.get(a) for a in args]))
+        steps.append(piece.step)
+        walked += piece.walked_m
+        if piece.displaced is not None:
+            workload += k.world.ctx.scene.movable_named(piece.displaced).workload
+            displaced.append(piece.displaced)
     return Refinement(tuple(steps), tuple(displaced), walked, workload)

@@ -13,8 +13,10 @@ from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
 from envmanip_tamp.samplers.base import SamplerStats
-from envmanip_tamp.samplers.reachable_area import ReachableArea, load_or_build
-from envmanip_tamp.samplers.walking_world import FclWalkingWorld, WalkingCache
+from envmanip_tamp.samplers.reach_map import ReachableArea
+from envmanip_tamp.samplers.reachable_area import load_or_build
+from envmanip_tamp.samplers.walking_cache import WalkingCache
+from envmanip_tamp.samplers.walking_world import FclWalkingWorld
 from envmanip_tamp.symbolic.model import Domain
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.shapes import Pose2D
@@ -57,12 +59,16 @@ class PlanningContext:
 
     @classmethod
     def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None, domain: Domain | None = None,
-              progress=None, walk_planner: str = "lattice") -> PlanningContext:
+              progress=None, walk_planner: str = "lattice",
+              validator: Callable[[object, PinocchioRobot], object | None] | None = None) -> PlanningContext:
+        """The context of a run on ``scene``. ``validator(refinement, robot)``: the first
+        violation of the plan a refinement makes, or None (it becomes `check_plan`)."""
         robot = PinocchioRobot(scene.robot)
         collision = FclCollisionWorld(scene, robot)
+        check_plan = None if validator is None else (lambda refinement: validator(refinement, robot))
         return cls(scene, robot, collision, None, FclWalkingWorld(collision),
                    WalkingCache(), area or load_or_build(robot, progress=progress),
-                   np.random.default_rng(seed), domain=domain, walk_planner=walk_planner)
+                   np.random.default_rng(seed), domain=domain, check_plan=check_plan, walk_planner=walk_planner)
 
     @property
     def bullet(self) -> PyBulletWorld:

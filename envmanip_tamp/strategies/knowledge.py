@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import itertools
 import logging
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 
+from envmanip_tamp.samplers.registry import SamplerEntry, registry
+from envmanip_tamp.strategies.domain_terms import PATH_LENGTH, ROBOT_AT
 from envmanip_tamp.strategies.streams import (
-    STREAMS,
-    TESTS,
     ConfValue,
     GraspValue,
     PathValue,
@@ -25,16 +25,6 @@ log = logging.getLogger(__name__)
 
 START, GOAL = "q0", "qG"
 """The names of the start and goal configurations."""
-GRASP_GROUPED = ("standing-location",)
-"""Samplers whose one search covers every grasp of an object (it certifies the grasp it
-picks): one optimistic instance per object and pose, one call for all its grasps."""
-
-CALLS_PER_LEVEL = {"standing-location": 3}
-"""Calls per level of the samplers cheap enough to retry more often than once a level
-(another stance when the reach from one fails)."""
-PER_OBJECT_ATTEMPTS = ("displacing-location",)
-"""Samplers whose retries count per object and pose rather than per instance (a new stance
-makes a new instance; the place search should still try its next mode)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,7 +44,9 @@ class Instance:
 
 @dataclass
 class Knowledge:
-    """The real objects, their values and facts, and the bookkeeping of sampler calls."""
+    """The real objects, their values and facts, and the bookkeeping of sampler calls;
+    ``samplers`` is the sampler registry it reads (default: `registry()`, the shipped
+    samplers and the plugins')."""
 
     domain: m.Domain
     world: StreamWorld
@@ -74,7 +66,16 @@ class Knowledge:
     graph: TaskGraph | None = None
     node: dict[str, str] = field(default_factory=dict)
     movables: frozenset[str] = frozenset()
+    samplers: Mapping[str, SamplerEntry] = field(default_factory=registry)
     _counter: Iterator[int] = field(default_factory=lambda: itertools.count(1))
+
+    def entry(self, name: str) -> SamplerEntry:
+        """The registry entry of sampler ``name``; `KeyError` lists the known ones (a domain
+        that passed ``envmanip check`` declares registered samplers only)."""
+        try:
+            return self.samplers[name]
+        except KeyError:
+            raise KeyError(f"unknown sampler {name!r}; known: {', '.join(sorted(self.samplers))}") from None
 
     # -- objects --
     def add(self, prefix: str, kind: str, value: object) -> str:
@@ -82,7 +83,7 @@ class Knowledge:
         self.values[name] = value
         self.types[name] = kind
         if kind == "path":
-            self.numeric[("path-length", name)] = float(value.length_m)
+            self.numeric[(PATH_LENGTH, name)] = float(value.length_m)
             for pose_name, pose in self._poses():
                 self._test_collision(name, value, pose_name, pose)
         elif kind == "pose":
@@ -98,11 +99,11 @@ class Knowledge:
 
     def _test_collision(self, path_name: str, path: PathValue, pose_name: str, pose: PoseValue) -> None:
         for decl in self.domain.samplers:
-            if decl.kind != "test" or decl.name not in TESTS:
+            if decl.kind != "test":
                 continue
             if (pose.obj, pose.pose) in path.free_of:
                 continue  # the sampler made the path around the object standing there
-            if TESTS[decl.name](self.world, path, pose.obj, pose):
+            if self.entry(decl.name).load()(self.world, path, pose.obj, pose):
                 binding = dict(zip((v.name for v in decl.inputs), (path_name, pose.obj, pose_name)))
                 for atom in decl.certified:
                     self.facts.add((atom.predicate, *(binding.get(a, a) for a in atom.args)))
@@ -110,7 +111,7 @@ class Knowledge:
     # -- sampler calls --
     def offered(self, key: tuple, level: int) -> bool:
         """Whether instance ``key`` may be called (again) at ``level``."""
-        allowed = level * CALLS_PER_LEVEL.get(key[0], 1)
+        allowed = level * self.entry(key[0]).retry.calls_per_level
         return self.calls.get(key, 0) < allowed and self.failed.get(key) != level
 
     def evaluate(self, instance: Instance, context: dict, level: int, **extra) -> tuple[str, ...] | None:
@@ -118,15 +119,16 @@ class Knowledge:
         key = instance.key
         attempt = self.calls.get(key, 0)
         self.calls[key] = attempt + 1
-        if instance.sampler.name in PER_OBJECT_ATTEMPTS:
+        entry = self.entry(instance.sampler.name)
+        if entry.retry.attempts_per_object:
             # retries escalate per object and pose, whichever stance they start from
             attempt = sum(n for (name, inputs), n in self.calls.items()
                           if name == key[0] and inputs[:2] == key[1][:2]) - 1
-        stream = STREAMS[instance.sampler.name]
+        stream = entry.load()
         values = [self.values[n] for n in instance.inputs]
         previous = self.outputs.setdefault(key, [])
         kwargs = dict(extra)
-        if instance.sampler.name in ("standing-location", "displacing-location"):
+        if entry.retry.avoid_previous:
             kwargs["previous"] = [tuple(self.values[n] for n in out) for out in previous]
         outcome = stream(self.world, values, context, attempt=attempt, **kwargs)
         if not outcome.ok:
@@ -137,7 +139,7 @@ class Knowledge:
         for var, value in zip(instance.sampler.outputs, outcome.value):
             names.append(self.add(PREFIX[var.type], var.type, value))
         inputs = instance.inputs
-        if instance.sampler.name in GRASP_GROUPED:
+        if entry.inputs.grasp_grouped:
             inputs = self._chosen_grasp(inputs, outcome.value[0])
         binding = dict(zip((v.name for v in instance.sampler.inputs), inputs))
         binding.update(zip((v.name for v in instance.sampler.outputs), names))
@@ -162,7 +164,7 @@ class Knowledge:
 
     def _chosen_grasp(self, inputs: tuple[str, ...], conf: ConfValue) -> tuple[str, ...]:
         """A stance search over several grasps certifies the grasp it chose."""
-        obj, pose, grasp = inputs
+        obj, pose, _grasp = inputs
         for name, value in self.values.items():
             if (isinstance(value, GraspValue) and value.obj == obj
                     and value.spec.name == conf.stance.grasp.name):
@@ -222,17 +224,11 @@ def derive_roles(domain: m.Domain) -> Roles:
     connectors: set[str] = set()
     for action in domain.actions:
         pre = list(_atoms(action.precondition))
-        needs = {a.args[0] for a in pre if a.predicate == "robot-at"}
+        needs = {a.args[0] for a in pre if a.predicate == ROBOT_AT}
         leaves = {e.atom.args[0] for e in m.iter_effects(action.effects)
-                  if isinstance(e, m.AddEffect) and e.atom.predicate == "robot-at"} - needs
+                  if isinstance(e, m.AddEffect) and e.atom.predicate == ROBOT_AT} - needs
         certified = [a for a in pre if a.predicate in by_predicate]
-        walk = None
-        for atom in certified:
-            decl = by_predicate[atom.predicate]
-            inputs = {v.name for v in decl.inputs}
-            given = {arg for arg, place in zip(atom.args, _places(decl, atom)) if place in inputs}
-            if needs and leaves and needs | leaves <= given:
-                walk = decl
+        walk = _walk_connector(certified, by_predicate, needs, leaves)
         if walk is not None:
             connectors.add(walk.name)
             continue
@@ -243,6 +239,21 @@ def derive_roles(domain: m.Domain) -> Roles:
                 elif arg in needs:
                     places.setdefault((atom.predicate, place), "target")
     return Roles(places, frozenset(connectors))
+
+
+def _walk_connector(certified: list[m.Atom], by_predicate: dict[str, m.SamplerDecl], needs: set[str],
+                    leaves: set[str]) -> m.SamplerDecl | None:
+    """The (last) sampler certifying one of an action's preconditions ``certified`` whose
+    inputs hold both the configurations the action needs the robot at and those it leaves
+    it at: the action is then a walk that sampler connects."""
+    walk = None
+    for atom in certified:
+        decl = by_predicate[atom.predicate]
+        inputs = {v.name for v in decl.inputs}
+        given = {arg for arg, place in zip(atom.args, _places(decl, atom)) if place in inputs}
+        if needs and leaves and needs | leaves <= given:
+            walk = decl
+    return walk
 
 
 def _places(decl: m.SamplerDecl, atom: m.Atom) -> list[str]:

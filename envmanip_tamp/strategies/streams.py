@@ -1,8 +1,9 @@
 """The samplers of the domain, bound to the planning context: what the `backtrack`
 strategy calls to turn optimistic values into real ones.
 
-Every sampler a domain declares (``(:sampler NAME ...)`` / ``(:test NAME ...)``) is
-implemented here under the same name (`STREAMS`). A stream takes the *values* of its input
+The shipped samplers of the domain (``(:sampler NAME ...)`` / ``(:test NAME ...)``) are
+implemented here; `envmanip_tamp.samplers.registry` names each function under its sampler's
+name, with its policies (plugins add theirs). A stream takes the *values* of its input
 objects and the *context* of the state it is evaluated in (where each movable object
 stands then: PDDLStream's "fluent" streams) and returns the values of its outputs, or a
 failure. The values are frozen dataclasses: `ConfValue` (a base pose, with the stance
@@ -17,35 +18,36 @@ around) is checked here against the context, and checked again when a plan is ac
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from envmanip_tamp.samplers.base import Failure, Outcome
 from envmanip_tamp.samplers.corridor import Corridor
-from envmanip_tamp.samplers.displacement_location import search_displacement_location
+from envmanip_tamp.samplers.displacement_location import Displacement, search_displacement_location
 from envmanip_tamp.samplers.standing_location import Stance, search_standing_location
 from envmanip_tamp.samplers.walking_path import GoalRegion, WalkingPath
 from envmanip_tamp.samplers.whole_body_motion import PostureSequence
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.refine import (
+from envmanip_tamp.strategies.motion_steps import (
     DISPLACEMENT_BUDGET,
     HEADING_SLACK,
     MOTION_BUDGET,
     STANCE_BUDGET,
     STRAIGHT_MOTION_BUDGET,
     STRAIGHT_STANCE_BUDGET,
-    _heading_towards,
-    _near,
-    _plan_carry,
-    _reach,
-    _release_at,
-    _starting_with,
-    _walk,
+    heading_towards,
+    near,
+    plan_carry,
+    reach_at,
+    release_at,
+    starting_with,
+    walk_to,
 )
 from envmanip_tamp.world.footprint import Footprint, overlaps
 from envmanip_tamp.world.object_types import GraspSpec
+from envmanip_tamp.world.scene import MovableObject
 from envmanip_tamp.world.shapes import Pose2D
 
 PLANNED_CARRIES = 10
@@ -170,7 +172,7 @@ class StreamWorld:
                                  if n not in ignore))
             key = (start.as_tuple(), ignore, poses)
             if key not in self._goal_walks:
-                out = _walk(self.ctx, start, GoalRegion.of_goal(self.ctx.scene.goal), ignore=ignore,
+                out = walk_to(self.ctx, start, GoalRegion.of_goal(self.ctx.scene.goal), ignore=ignore,
                             deadline=self.deadline)
                 self._goal_walks[key] = out.value if out.ok else None
             if self._goal_walks[key] is not None:
@@ -178,7 +180,9 @@ class StreamWorld:
         return None
 
 
-def _path_value(path: WalkingPath, footprint: tuple[float, float], free_of: Context = {}) -> PathValue:
+def _path_value(path: WalkingPath, footprint: tuple[float, float], free_of: Context = None) -> PathValue:
+    if free_of is None:
+        free_of = {}
     return PathValue(tuple(tuple(w) for w in path.waypoints), path.length_m, Corridor.along(path, footprint),
                      free_of=frozenset(free_of.items()))
 
@@ -196,12 +200,12 @@ def walking_path(world: StreamWorld, inputs: Sequence[object], context: Context,
     if attempt == 0 and world.separated(q1.pose, q2.pose if not q2.goal else None, context):
         out = Outcome.fail(Failure.NO_PATH, "the start and goal regions of the task graph differ")
     else:
-        out = _walk(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)
+        out = walk_to(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)
     if not out.ok and out.failure == Failure.NO_PATH and attempt > 0:
-        out = _walk(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)  # not proven impossible: again
+        out = walk_to(ctx, q1.pose, goal, exact=exact, deadline=world.deadline)  # not proven impossible: again
     if out.ok:
         return Outcome.success((_path_value(out.value, ctx.scene.robot.footprint, context),))
-    out = _walk(ctx, q1.pose, goal, exact=exact, ignore=tuple(context), deadline=world.deadline)
+    out = walk_to(ctx, q1.pose, goal, exact=exact, ignore=tuple(context), deadline=world.deadline)
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)
     return Outcome.success((_path_value(out.value, ctx.scene.robot.footprint),))
@@ -223,10 +227,10 @@ def standing_location(world: StreamWorld, inputs: Sequence[object], context: Con
     world.posed({**context, obj: pose.pose})
     before = [out[0].pose for out in previous]
     walk = world.goal_walk(ctx.scene.start)
-    heading = _heading_towards(walk, pose.pose) if walk is not None else None
+    heading = heading_towards(walk, pose.pose) if walk is not None else None
 
     def reach_straight(s: Stance) -> Outcome:
-        reach = _reach(ctx, obj, s, STRAIGHT_MOTION_BUDGET, world.deadline)
+        reach = reach_at(ctx, obj, s, STRAIGHT_MOTION_BUDGET, world.deadline)
         if reach.ok:
             world.reaches[(obj, s.pose)] = reach.value
         return reach
@@ -234,7 +238,7 @@ def standing_location(world: StreamWorld, inputs: Sequence[object], context: Con
     def search(budget, confirm) -> Outcome:
         return ctx.stats.call(
             "standing-location", search_standing_location, ctx.robot, ctx.area, specs, pose.pose,
-            footprint_free=lambda p: (not ctx.collision.footprint_collides(p) and not any(_near(p, b) for b in before)),
+            footprint_free=lambda p: (not ctx.collision.footprint_collides(p) and not any(near(p, b) for b in before)),
             collides=lambda q: ctx.posture_collisions(q, obj), rng=ctx.rng, budget=budget.until(world.deadline),
             preferred_heading=heading, confirm=confirm, heading_slack=HEADING_SLACK)
 
@@ -252,7 +256,7 @@ def whole_body_reach(world: StreamWorld, inputs: Sequence[object], context: Cont
     motion from the nominal posture at ``q`` to the grasp: the straight one that confirmed
     the stance, else a planned one (shorter pre-grasp back-offs in turn; one planner run
     each on a first call, more on retries)."""
-    obj, pose, grasp, conf = inputs
+    obj, pose, _grasp, conf = inputs
     ctx = world.ctx
     s = conf.stance
     if s is None:
@@ -261,7 +265,7 @@ def whole_body_reach(world: StreamWorld, inputs: Sequence[object], context: Cont
     if found is None or attempt > 0:
         world.posed({**context, obj: pose.pose})
         budget = MOTION_BUDGET.with_attempts(min(MOTION_BUDGET.attempts, 1 + attempt))
-        out = _reach(ctx, obj, s, budget, world.deadline)
+        out = reach_at(ctx, obj, s, budget, world.deadline)
         if not out.ok:
             return Outcome.fail(out.failure, out.detail)
         found = world.reaches[(obj, s.pose)] = out.value
@@ -285,7 +289,7 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
     to come: the symbolic layer rejects a place that blocks a later walk), then place the
     object against fixed geometry only, leaving the symbolic layer to move what is in the
     way first (non-monotone problems)."""
-    obj, pose, grasp, conf = inputs
+    obj, pose, _grasp, conf = inputs
     ctx = world.ctx
     s = conf.stance
     reach = world.reaches.get((obj, conf.pose)) if s is not None else None
@@ -296,18 +300,13 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
     against_others, lane = DISPLACEMENT_MODES[min(attempt, len(DISPLACEMENT_MODES) - 1)]
     others = () if against_others else tuple(n for n in context if n != obj)
     world.posed({**context, obj: pose.pose})
-    corridors = list(keep_free)
-    if lane is not None:
-        walk = world.goal_walk(walked_from or conf.pose, moved)
-        length, width = ctx.scene.robot.footprint
-        if walk is not None:
-            corridors.append(Corridor.along(walk, (length, width) if lane == "full" else (length, length)))
+    corridors = _kept_free(world, keep_free, lane, walked_from or conf.pose, moved)
     before = [out[0].pose for out in previous]
     releases: dict[Pose2D, PostureSequence] = {}
-    back_offs = _starting_with(reach[1])
+    back_offs = starting_with(reach[1])
 
     def can_release(at: Pose2D) -> bool:
-        release = _release_at(ctx, obj, grasp_q, conf.pose, s.targets, pose.pose, at, world.deadline, back_offs)
+        release = release_at(ctx, obj, grasp_q, conf.pose, s.targets, pose.pose, at, world.deadline, back_offs)
         if release is not None:
             releases[at] = release
         return release is not None
@@ -320,24 +319,45 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
                                    and not any(p.distance_to(b) < 0.1 for b in before)),
             robot_free=lambda p: not ctx.collision.footprint_collides(p, ignore=(obj,)),
             corridors=corridors, budget=DISPLACEMENT_BUDGET.until(world.deadline), release_free=can_release,
-            plan_carry=lambda a, b: _plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline),
+            plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline),
             planned_carries=PLANNED_CARRIES * (1 + attempt))
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)
     d = out.value
     world.releases[(obj, d.release_stance)] = releases[d.release_stance]
-    base = tuple(p.as_tuple() for p in d.base_path)
-    length = sum(d.base_path[i].distance_to(d.base_path[i + 1]) for i in range(len(d.base_path) - 1))
-    sweep = Corridor.along(np.array(base), ctx.scene.robot.footprint)
     free_of = frozenset((n, p) for n, p in context.items() if n != obj and n not in others)
-    shape = movable.type.shape
-    extent = (shape.size[0], shape.size[1]) if hasattr(shape, "size") else (2 * shape.radius, 2 * shape.radius)
-    object_sweep = Corridor.along(np.array([p.as_tuple() for p in d.object_path]), extent)
-    carry = PathValue(base, length, sweep, obj, d.object_path,
-                      tuple(Footprint.of_shape(movable.type.shape, p) for p in d.object_path), free_of, object_sweep)
+    carry = _carry_path(ctx, movable, d, free_of)
     held = PostureSequence.of([grasp_q], "held")
     return Outcome.success((PoseValue(obj, d.to_pose), ConfValue(d.release_stance), carry,
                             TrajValue(held, conf.pose, obj)))
+
+
+def _kept_free(world: StreamWorld, keep_free: Sequence[Corridor], lane: str | None, walked_from: Pose2D,
+               moved: Sequence[str] | None) -> list[Corridor]:
+    """The corridors a displaced object must stay off: ``keep_free``, and with a ``lane``
+    (``full``: the footprint's width; else its length) the walk to the goal from ``walked_from``."""
+    corridors = list(keep_free)
+    if lane is not None:
+        walk = world.goal_walk(walked_from, moved)
+        length, width = world.ctx.scene.robot.footprint
+        if walk is not None:
+            corridors.append(Corridor.along(walk, (length, width) if lane == "full" else (length, length)))
+    return corridors
+
+
+def _carry_path(ctx: PlanningContext, movable: MovableObject, d: Displacement,
+                free_of: frozenset[tuple[str, Pose2D]]) -> PathValue:
+    """The carrying walk of displacement ``d`` as a path value: the robot's base path, its
+    length and sweep, the object's path, footprints and sweep."""
+    obj = movable.name
+    base = tuple(p.as_tuple() for p in d.base_path)
+    length = sum(d.base_path[i].distance_to(d.base_path[i + 1]) for i in range(len(d.base_path) - 1))
+    sweep = Corridor.along(np.array(base), ctx.scene.robot.footprint)
+    shape = movable.type.shape
+    extent = (shape.size[0], shape.size[1]) if hasattr(shape, "size") else (2 * shape.radius, 2 * shape.radius)
+    object_sweep = Corridor.along(np.array([p.as_tuple() for p in d.object_path]), extent)
+    return PathValue(base, length, sweep, obj, d.object_path,
+                     tuple(Footprint.of_shape(movable.type.shape, p) for p in d.object_path), free_of, object_sweep)
 
 
 def whole_body_release(world: StreamWorld, inputs: Sequence[object], context: Context, *,
@@ -345,7 +365,7 @@ def whole_body_release(world: StreamWorld, inputs: Sequence[object], context: Co
     """``whole-body-release (o p g q) -> (tr)`` (paper VII-B): the hands off ``o`` and
     back to the nominal posture, standing at ``q``. The displacement search has already
     planned it for each place it chose (the release decides whether a place is usable)."""
-    obj, pose, grasp, conf = inputs
+    obj, _pose, _grasp, conf = inputs
     motion = world.releases.get((obj, conf.pose))
     if motion is None:
         return Outcome.fail(Failure.NO_CANDIDATE, "no release motion known for this place")
@@ -370,17 +390,3 @@ def motion_valid(world: StreamWorld, traj: TrajValue, context: Context) -> bool:
         if len(configurations) == 1:
             return not ctx.posture_collisions(configurations[0], traj.handled)
         return not any(ctx.collision.robot_collisions(q, ignore=(traj.handled,)) for q in configurations)
-
-
-Stream = Callable[..., Outcome[tuple]]
-
-STREAMS: Mapping[str, Stream] = {
-    "walking-path": walking_path,
-    "standing-location": standing_location,
-    "whole-body-reach": whole_body_reach,
-    "displacing-location": displacing_location,
-    "whole-body-release": whole_body_release,
-}
-"""Sampler implementations by their domain names; tests are in `TESTS`."""
-
-TESTS: Mapping[str, Callable[..., bool]] = {"footprint-collision": footprint_collision}

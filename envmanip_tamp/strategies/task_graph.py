@@ -25,12 +25,13 @@ import itertools
 import logging
 from dataclasses import dataclass
 
-from envmanip_tamp.samplers.base import TimeLimitReached
-from envmanip_tamp.samplers.cspace_grid import GridSpec
+from envmanip_tamp.plan.model import PlanStatus
+from envmanip_tamp.samplers.base import TIME_LIMIT, TimeLimitReached, past
+from envmanip_tamp.samplers.floor_raster import GridSpec
 from envmanip_tamp.samplers.walking_lattice import LATTICE_HEADINGS, LATTICE_RESOLUTION
 from envmanip_tamp.samplers.walking_path import GoalRegion, path_exists_proof
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.refine import TIME_LIMIT, Refinement, past, refine_route
+from envmanip_tamp.strategies.refine import Refinement, refine_route
 from envmanip_tamp.strategies.task_graph_model import Route, TaskGraph, build_task_graph, route_search
 
 log = logging.getLogger(__name__)
@@ -42,10 +43,13 @@ class StrategyResult:
     (``unsolvable`` proven; ``failed``: the strategy gave up without a proof; ``timeout``), with
     the routes it tried and why they failed."""
 
-    status: str
+    status: PlanStatus
     reason: str | None
     refinement: Refinement | None
     attempts: tuple[tuple[tuple[str, ...], str], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", PlanStatus(self.status))  # a status string is taken too
 
 
 def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> StrategyResult:
@@ -95,7 +99,7 @@ def solve_task_graph(ctx: PlanningContext, cost: str, *, deadline: float) -> Str
             if disconnected is not None:
                 return disconnected
     except TimeLimitReached as stop:
-        return _timeout(str(stop).removeprefix(TIME_LIMIT).strip(), attempts)
+        return _timeout(stop.when, attempts)
     if not attempts:
         return StrategyResult("failed", "no route: the task graph has no route from the start to the goal "
                                         "through displaceable objects (and the complete check with every "

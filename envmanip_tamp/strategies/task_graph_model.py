@@ -57,16 +57,11 @@ from scipy.sparse.csgraph import dijkstra
 
 from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.samplers.base import stop_if_past
-from envmanip_tamp.samplers.cspace_grid import (
-    ConfigurationGrid,
-    GridSpec,
-    build_grid,
-    floor_graph_edges,
-    rasterise,
-    signed_distance,
-)
+from envmanip_tamp.samplers.clearance import signed_distance
+from envmanip_tamp.samplers.cspace_grid import ConfigurationGrid, build_grid, floor_graph_edges
+from envmanip_tamp.samplers.floor_raster import GridSpec, rasterise
 from envmanip_tamp.strategies.task_graph_routes import RouteSearch
-from envmanip_tamp.symbolic.costs import UnknownCostError, cost_criterion
+from envmanip_tamp.symbolic.costs import COSTS, UnknownCostError, cost_criterion
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.scene import MovableObject, Scene
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
@@ -100,7 +95,7 @@ farthest partner (plus 1 m); partners it has not reached by then are searched fo
 without a limit (the distances are exact either way)."""
 TIE_BREAK = 1e-3
 """Weight per metre of walking distance in the ``workload`` and ``objects`` arc costs."""
-ARC_COSTS = ("distance", "workload", "objects")
+ARC_COSTS = tuple(COSTS)
 """The cost criteria each arc carries a weight for (edge attributes of the same name)."""
 
 
@@ -153,6 +148,24 @@ def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 
                           deadline=deadline)
     grid.label(deadline)
 
+    regions = _node_regions(scene, grid, fixed, spec, deadline)
+
+    anchors: dict[str, tuple[float, float]] = {START: (scene.start.x, scene.start.y)}
+    anchors.update({obj.name: (obj.pose.x, obj.pose.y) for obj in scene.movable})
+    anchors[GOAL] = (scene.goal.x, scene.goal.y)
+    nodes = (START, *names, GOAL)
+    pairs = _sharing_pairs(nodes, regions)
+    walk = _walking_distances(fixed, scene.bounds, [anchors[n] for n in nodes], pairs=pairs,
+                              radius=min(scene.robot.footprint) / 2.0, deadline=deadline)
+
+    graph = _arcs(nodes, pairs, walk, {obj.name: obj.workload for obj in scene.movable})
+    frozen = MappingProxyType(dict(regions))
+    return TaskGraph(nodes, graph, frozen, MappingProxyType(anchors), grid)
+
+
+def _node_regions(scene: Scene, grid: ConfigurationGrid, fixed: list[Footprint], spec: GridSpec,
+                  deadline: float | None) -> dict[str, frozenset[int]]:
+    """The grid regions (component labels) each node touches: the start's, each object's, the goal's."""
     regions: dict[str, frozenset[int]] = {START: _start_regions(grid, scene.start)}
     floor = ~rasterise(fixed, spec)
     for obj in scene.movable:
@@ -160,20 +173,22 @@ def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 
         regions[obj.name] = _object_regions(grid, floor, obj)
     stop_if_past(deadline, "estimating the task graph's walking distances")
     regions[GOAL] = _goal_regions(grid, scene)
+    return regions
 
-    anchors: dict[str, tuple[float, float]] = {START: (scene.start.x, scene.start.y)}
-    anchors.update({obj.name: (obj.pose.x, obj.pose.y) for obj in scene.movable})
-    anchors[GOAL] = (scene.goal.x, scene.goal.y)
-    nodes = (START, *names, GOAL)
+
+def _sharing_pairs(nodes: tuple[str, ...], regions: Mapping[str, frozenset[int]]) -> set[tuple[int, int]]:
+    """The index pairs ``i < j`` of nodes that touch a common region."""
     by_region: dict[int, list[int]] = {}
     for i, n in enumerate(nodes):
         for label in regions[n]:
             by_region.setdefault(label, []).append(i)
-    pairs = {(i, j) for members in by_region.values() for i in members for j in members if i < j}
-    walk = _walking_distances(fixed, scene.bounds, [anchors[n] for n in nodes], pairs=pairs,
-                              radius=min(scene.robot.footprint) / 2.0, deadline=deadline)
+    return {(i, j) for members in by_region.values() for i in members for j in members if i < j}
 
-    workload = {obj.name: obj.workload for obj in scene.movable}
+
+def _arcs(nodes: tuple[str, ...], pairs: set[tuple[int, int]], walk: np.ndarray,
+          workload: Mapping[str, float]) -> nx.DiGraph:
+    """The task graph's arcs both ways between the nodes of each pair (none into the start or
+    out of the goal), weighted for each cost criterion."""
     graph = nx.DiGraph()
     graph.add_nodes_from(nodes)
     for i, j in sorted(pairs):
@@ -189,8 +204,7 @@ def build_task_graph(scene: Scene, *, resolution: float = 0.02, headings: int = 
                 workload=workload.get(head, 0.0) + TIE_BREAK * d,
                 objects=(0.0 if head == GOAL else 1.0) + TIE_BREAK * d,
             )
-    frozen = MappingProxyType(dict(regions))
-    return TaskGraph(nodes, graph, frozen, MappingProxyType(anchors), grid)
+    return graph
 
 
 def routes(task_graph: TaskGraph, cost: str, *, chordless: bool = True) -> Iterator[Route]:
@@ -248,10 +262,10 @@ def _object_regions(grid: ConfigurationGrid, floor: np.ndarray, obj: MovableObje
     xmin, ymin, xmax, ymax = fp.bounds()
     nx_, ny_ = spec.shape
     reach = STANDING_REACH + spec.resolution
-    i0 = max(int(math.floor((xmin - reach - spec.lower[0]) / spec.resolution)), 0)
-    i1 = min(int(math.ceil((xmax + reach - spec.lower[0]) / spec.resolution)) + 1, nx_)
-    j0 = max(int(math.floor((ymin - reach - spec.lower[1]) / spec.resolution)), 0)
-    j1 = min(int(math.ceil((ymax + reach - spec.lower[1]) / spec.resolution)) + 1, ny_)
+    i0 = max(math.floor((xmin - reach - spec.lower[0]) / spec.resolution), 0)
+    i1 = min(math.ceil((xmax + reach - spec.lower[0]) / spec.resolution) + 1, nx_)
+    j0 = max(math.floor((ymin - reach - spec.lower[1]) / spec.resolution), 0)
+    j1 = min(math.ceil((ymax + reach - spec.lower[1]) / spec.resolution) + 1, ny_)
     if i0 >= i1 or j0 >= j1:
         return frozenset()
     xs = spec.lower[0] + (np.arange(i0, i1) + 0.5) * spec.resolution

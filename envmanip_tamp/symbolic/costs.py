@@ -43,6 +43,11 @@ class CostCriterion:
     def zero(self) -> tuple[float, ...]:
         return (0.0,) * len(self.fluents)
 
+    def plan_cost(self, totals: Mapping[str, float]) -> float:
+        """A plan's ``metrics.cost``: its total of the first fluent (``totals``: fluent name ->
+        the plan's total, e.g. ``{"walk-distance": 11.8, "workload": 10.0, "displacements": 3}``)."""
+        return float(totals[self.fluents[0]])
+
 
 COSTS: Mapping[str, CostCriterion] = MappingProxyType({
     c.name: c for c in (

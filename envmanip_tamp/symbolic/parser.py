@@ -32,13 +32,13 @@ Every error is an :class:`~envmanip_tamp.errors.InputError` reading ``FILE:LINE:
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
-from envmanip_tamp.errors import InputError, Problem
+from envmanip_tamp.errors import InputError, InputProblem
 from envmanip_tamp.symbolic import model as m
+from envmanip_tamp.symbolic.parse_formulas import FormulaReader, Scope, listing, suggest
+from envmanip_tamp.symbolic.parse_samplers import SamplerReader
 from envmanip_tamp.symbolic.sexpr import (
     NAME,
     DomainFile,
@@ -68,36 +68,17 @@ def parse_domain(path: str | Path) -> m.Domain:
     return _Builder(load_domain_files(Path(path))).build()
 
 
-def _listing(names) -> str:
-    return "[" + ", ".join(sorted(names)) + "]"
-
-
-def _suggest(name: str, known, fallback: str) -> str:
-    close = difflib.get_close_matches(name, list(known), n=1)
-    return f"{fallback}; did you mean '{close[0]}'?" if close else fallback
-
-
 # ---------------------------------------------------------------------------- the builder
 
 
-@dataclass(frozen=True, slots=True)
-class _Scope:
-    """The variables visible in a formula, and how to describe them in messages."""
+class _Builder(FormulaReader, SamplerReader):
+    """The domain model built from the files' sections, with every problem found; formulas are
+    read by `FormulaReader`, sampler declarations by `SamplerReader`."""
 
-    variables: dict[str, str]  # name -> type
-    owner: str  # "action 'walk'"
-    kinds: str  # "a parameter or quantified variable"
-
-    def extend(self, variables: Sequence[m.Variable]) -> _Scope:
-        return _Scope({**self.variables, **{v.name: v.type for v in variables}},
-                      self.owner, self.kinds)
-
-
-class _Builder:
     def __init__(self, files: list[DomainFile]):
         self.files = files
         self.file = files[-1].path
-        self.problems: list[Problem] = []
+        self.problems: list[InputProblem] = []
         self.requirements: set[str] = set()
         self.types: dict[str, m.Type] = {m.ROOT_TYPE: m.Type(m.ROOT_TYPE, None)}
         self.constants: dict[str, m.Constant] = {}
@@ -139,10 +120,10 @@ class _Builder:
             raise InputError(self.problems)
 
     def problem(self, at: SExpr | m.SourceLoc | None, what: str,
-                expected: str | None = None) -> Problem:
+                expected: str | None = None) -> InputProblem:
         if isinstance(at, m.SourceLoc):
-            return Problem(at.file, what, at.line, expected=expected)
-        return Problem(self.file, what, at.line if at else None, expected=expected)
+            return InputProblem(at.file, what, at.line, expected=expected)
+        return InputProblem(self.file, what, at.line if at else None, expected=expected)
 
     def err(self, at: SExpr | m.SourceLoc | None, what: str,
             expected: str | None = None) -> InputError:
@@ -192,7 +173,7 @@ class _Builder:
         name = m.ROOT_TYPE if node is None else node.text
         if name not in self.types:
             raise self.err(node, f"type '{name}' of {of} is not in the domain's types "
-                           f"{_listing(self.types)}", _suggest(name, self.types,
+                           f"{listing(self.types)}", suggest(name, self.types,
                                                                  "a type declared in :types"))
         return name
 
@@ -253,8 +234,8 @@ class _Builder:
             if t.parent is not None and t.parent not in self.types:
                 self.problems.append(self.problem(
                     t.source, f"parent type '{t.parent}' of type '{t.name}' is not in the "
-                    f"domain's types {_listing(self.types)}",
-                    _suggest(t.parent, self.types, "a declared type")))
+                    f"domain's types {listing(self.types)}",
+                    suggest(t.parent, self.types, "a declared type")))
         if self.problems:
             raise InputError(self.problems)
         for t in self.types.values():
@@ -309,135 +290,6 @@ class _Builder:
                           "function", lambda f: "signature " + f.signature())
             i += 1
 
-    # -- formulas, effects, numeric expressions --
-    def term(self, node: SExpr, scope: _Scope) -> tuple[str, str]:
-        """(term, its type)."""
-        if not isinstance(node, Symbol) or node.quoted:
-            raise self.err(node, f"expected a variable or constant in {scope.owner}, found "
-                           f"{show(node)}", "?x or a constant name")
-        if node.text.startswith("?"):
-            if node.text not in scope.variables:
-                names = ", ".join(scope.variables) or "none declared"
-                raise self.err(node, f"undeclared variable {node.text} in {scope.owner}",
-                               f"{scope.kinds}: {names}")
-            return node.text, scope.variables[node.text]
-        if node.text not in self.constants:
-            raise self.err(node, f"unknown constant '{node.text}' in {scope.owner}",
-                           "a variable ?x or a constant declared in :constants "
-                           + _listing(self.constants) if self.constants else
-                           "a variable ?x; the domain declares no constants")
-        return node.text, self.constants[node.text].type
-
-    def args(self, node: SList, decl: m.Predicate | m.Function, scope: _Scope,
-             ) -> tuple[str, ...]:
-        given = node.items[1:]
-        if len(given) != decl.arity:
-            raise self.err(node, f"'{decl.name}' takes {decl.arity} argument(s), got "
-                           f"{len(given)} in {scope.owner}", decl.signature())
-        out = []
-        for k, (arg, param) in enumerate(zip(given, decl.params, strict=True), 1):
-            text, kind = self.term(arg, scope)
-            if not self.is_subtype(kind, param.type):
-                raise self.err(arg, f"argument {k} of '{decl.name}' is {text} of type "
-                               f"'{kind}', which is not a '{param.type}'",
-                               f"a {param.type} (or a subtype) as in {decl.signature()}")
-            out.append(text)
-        return tuple(out)
-
-    def atom(self, node: SExpr, scope: _Scope) -> m.Atom:
-        name = node.head if isinstance(node, SList) else None
-        if name is None:
-            raise self.err(node, f"expected an atom in {scope.owner}, found {show(node)}",
-                           "(predicate arg ...)")
-        if name not in self.predicates:
-            raise self.err(node, f"unknown predicate '{name}' in {scope.owner}; declared: "
-                           f"{_listing(self.predicates)}",
-                           _suggest(name, self.predicates, "a predicate of :predicates"))
-        return m.Atom(name, self.args(node, self.predicates[name], scope), self.loc(node))
-
-    def arity(self, node: SList, n: int, scope: _Scope) -> tuple[SExpr, ...]:
-        if len(node.items) != n + 1:
-            raise self.err(node, f"'{node.head}' takes {n} argument(s), got "
-                           f"{len(node.items) - 1} in {scope.owner}")
-        return node.items[1:]
-
-    def quantified(self, node: SList, scope: _Scope) -> tuple[tuple[m.Variable, ...], _Scope]:
-        spec, _ = self.arity(node, 2, scope)
-        variables = self.variables(spec, f"({node.head} ...) in {scope.owner}", "variable",
-                                   taken=tuple(scope.variables))
-        return variables, scope.extend(variables)
-
-    def formula(self, node: SExpr, scope: _Scope) -> m.Formula:
-        head = node.head if isinstance(node, SList) else None
-        if head in ("and", "or"):
-            parts = tuple(self.formula(x, scope) for x in node.items[1:])
-            return m.And(parts) if head == "and" else m.Or(parts)
-        if head == "not":
-            return m.Not(self.formula(self.arity(node, 1, scope)[0], scope))
-        if head == "imply":
-            cond, then = self.arity(node, 2, scope)
-            return m.Imply(self.formula(cond, scope), self.formula(then, scope))
-        if head in ("exists", "forall"):
-            variables, inner = self.quantified(node, scope)
-            body = self.formula(node.items[2], inner)
-            return m.Exists(variables, body) if head == "exists" else m.ForAll(variables, body)
-        if head == "=":
-            left, right = self.arity(node, 2, scope)
-            return m.Equals(self.term(left, scope)[0], self.term(right, scope)[0])
-        if head in ("<", "<=", ">", ">="):
-            raise self.err(node, f"numeric comparison '{head}' is not supported",
-                           "a formula over atoms")
-        return self.atom(node, scope)
-
-    def effects(self, node: SExpr, scope: _Scope) -> tuple[m.Effect, ...]:
-        head = node.head if isinstance(node, SList) else None
-        if head == "and":
-            return tuple(e for x in node.items[1:] for e in self.effects(x, scope))
-        if head == "when":
-            cond, then = self.arity(node, 2, scope)
-            return (m.ConditionalEffect(self.formula(cond, scope), self.effects(then, scope)),)
-        if head == "forall":
-            variables, inner = self.quantified(node, scope)
-            return (m.ForAllEffect(variables, self.effects(node.items[2], inner)),)
-        if head == "increase":
-            target, amount = self.arity(node, 2, scope)
-            fluent = self.numeric(target, scope)
-            if not isinstance(fluent, m.FluentRef):
-                raise self.err(target, f"increase needs a fluent, found {show(target)}",
-                               "(increase (function ...) amount)")
-            return (m.Increase(fluent, self.numeric(amount, scope)),)
-        if head in ("decrease", "assign", "scale-up", "scale-down"):
-            raise self.err(node, f"effect '{head}' is not supported",
-                           "add, (not ...), (when ...), (forall ...) or (increase ...)")
-        atom = self.atom(self.arity(node, 1, scope)[0] if head == "not" else node, scope)
-        if atom.predicate in {d.predicate for d in self.derived}:
-            raise self.err(node, f"derived predicate '{atom.predicate}' cannot be an effect "
-                           f"of {scope.owner}", "effects on predicates no :derived rule defines")
-        return (m.DelEffect(atom) if head == "not" else m.AddEffect(atom),)
-
-    def numeric(self, node: SExpr, scope: _Scope) -> m.NumExpr:
-        if isinstance(node, Symbol):
-            try:
-                return m.NumConst(float(node.text))
-            except ValueError:
-                raise self.err(node, f"expected a number or (function ...) in {scope.owner}, "
-                               f"found {show(node)}") from None
-        head = node.head
-        if head in ("+", "*") and len(node.items) >= 3:
-            value = self.numeric(node.items[1], scope)
-            for item in node.items[2:]:
-                value = m.BinOp(head, value, self.numeric(item, scope))
-            return value
-        if head in ("-", "/", "+", "*"):
-            left, right = self.arity(node, 2, scope)
-            return m.BinOp(head, self.numeric(left, scope), self.numeric(right, scope))
-        if head not in self.functions:
-            declared = _listing(self.functions) if self.functions else "none"
-            raise self.err(node, f"unknown function '{head}' in {scope.owner}; declared: "
-                           f"{declared}",
-                           _suggest(str(head), self.functions, "a function of :functions"))
-        return m.FluentRef(head, self.args(node, self.functions[head], scope), self.loc(node))
-
     # -- rules, actions, samplers --
     def keyed(self, items: Sequence[SExpr], allowed: tuple[str, ...], owner: str,
               ) -> dict[str, SExpr]:
@@ -461,14 +313,14 @@ class _Builder:
         name, params = self._skeleton(sec.items[1], "predicate")
         if name not in self.predicates:
             raise self.err(sec.items[1], f"derived predicate '{name}' is not declared in "
-                           ":predicates", _suggest(name, self.predicates,
+                           ":predicates", suggest(name, self.predicates,
                                           f"({name} ?x - type ...) in :predicates"))
         declared = self.predicates[name]
         if tuple(p.type for p in params) != tuple(p.type for p in declared.params):
             rule = m.Predicate(name, params).signature()
             raise self.err(sec.items[1], f"derived rule head {rule} does not match the "
                            f"declaration at {declared.source}", declared.signature())
-        scope = _Scope({p.name: p.type for p in params}, f"the :derived rule for '{name}'",
+        scope = Scope({p.name: p.type for p in params}, f"the :derived rule for '{name}'",
                        "a parameter of the rule or a quantified variable")
         body = self.formula(sec.items[2], scope)
         self.derived.append(m.DerivedPredicate(name, params, body, self.loc(sec)))
@@ -486,80 +338,8 @@ class _Builder:
             raise self.err(sec, f"{owner} has no :parameters",
                            ":parameters (?x - type ...) after the action name")
         params = self.variables(keys[":parameters"], owner, "parameter")
-        scope = _Scope({p.name: p.type for p in params}, owner,
+        scope = Scope({p.name: p.type for p in params}, owner,
                        "a parameter or quantified variable")
         pre = self.formula(keys[":precondition"], scope) if ":precondition" in keys else m.And(())
         effects = self.effects(keys[":effect"], scope) if ":effect" in keys else ()
         self.actions[name] = m.Action(name, params, pre, effects, self.loc(sec))
-
-    def conjunction(self, node: SExpr, scope: _Scope) -> tuple[m.Atom, ...]:
-        parts = node.items[1:] if isinstance(node, SList) and node.head == "and" else (node,)
-        for part in parts:
-            head = part.head if isinstance(part, SList) else None
-            if head in ("and", "or", "not", "imply", "exists", "forall", "=", "when"):
-                raise self.err(part, f"({head} ...) is not allowed in {scope.owner}",
-                               "a conjunction of atoms: (and (p ?x ...) ...)")
-        return tuple(self.atom(p, scope) for p in parts)
-
-    def _sampler(self, sec: SList) -> None:
-        kind = sec.head[1:]  # "sampler" | "test"
-        if len(sec.items) < 2:
-            raise self.err(sec, f"a {kind} needs a name", f"({sec.head} NAME :inputs ...)")
-        name = self.name(sec.items[1], f"a {kind} name")
-        if name in self.samplers:
-            raise self.err(sec.items[1], f"sampler '{name}' is already defined at "
-                           f"{self.samplers[name].source}", "each sampler defined once")
-        owner = f"{kind} '{name}'"
-        allowed = (":inputs", ":domain", ":outputs", ":certified")
-        keys = self.keyed(sec.items[2:], allowed if kind == "sampler" else
-                          (":inputs", ":domain", ":certified"), owner)
-        inputs = self.variables(keys.get(":inputs", SList((), sec.line)), owner, "input")
-        outputs = ()
-        if kind == "sampler":
-            if ":outputs" not in keys:
-                raise self.err(sec, f"{owner} has no :outputs", "(:outputs (?x - type ...)); "
-                               "a check without outputs is declared with (:test ...)")
-            for sym in keys[":outputs"].items if isinstance(keys[":outputs"], SList) else ():
-                if isinstance(sym, Symbol) and sym.text in {v.name for v in inputs}:
-                    raise self.err(sym, f"{sym.text} is both an input and an output of {owner}",
-                                   "inputs and outputs with distinct names")
-            outputs = self.variables(keys[":outputs"], owner, "output")
-        if ":certified" not in keys:
-            raise self.err(sec, f"{owner} has no :certified facts", ":certified (and (p ...))")
-        ins = _Scope({v.name: v.type for v in inputs}, f"the :domain of {owner}", "an input")
-        domain = self.conjunction(keys[":domain"], ins) if ":domain" in keys else ()
-        both = _Scope({**ins.variables, **{v.name: v.type for v in outputs}},
-                      f"the :certified facts of {owner}", "an input or output")
-        certified = self.conjunction(keys[":certified"], both)
-        used = {a for atom in certified for a in atom.args}
-        for out in outputs:
-            if out.name not in used:
-                raise self.err(keys[":outputs"], f"output {out.name} of {owner} appears in no "
-                               ":certified fact", "every output in some certified fact")
-        self.samplers[name] = m.SamplerDecl(name, kind, inputs, domain, outputs, certified,
-                                            self.loc(sec))
-
-    def _check_samplers(self) -> None:
-        changers = {p: a for a in self.actions.values() for p in sorted(a.changed_predicates())}
-        derived = {d.predicate for d in self.derived}
-        certifier: dict[str, m.SamplerDecl] = {}
-        for s in self.samplers.values():
-            for part, atoms in (("certifies", s.certified), ("has in its :domain", s.domain)):
-                for atom in atoms:
-                    p = atom.predicate
-                    why = ("a derived predicate" if p in derived else
-                           f"which action '{changers[p].name}' changes" if p in changers else None)
-                    if why:
-                        self.problems.append(self.problem(
-                            atom.source, f"{s.kind} '{s.name}' {part} '{p}', {why}",
-                            "a static predicate: no action changes it, no :derived rule "
-                            "defines it"))
-            for atom in s.certified:
-                first = certifier.setdefault(atom.predicate, s)
-                if first is not s:
-                    self.problems.append(self.problem(
-                        atom.source, f"'{atom.predicate}' is certified by both "
-                        f"'{first.name}' ({first.source}) and '{s.name}'",
-                        "one sampler per certified predicate"))
-        if self.problems:
-            raise InputError(self.problems)

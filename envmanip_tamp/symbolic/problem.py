@@ -27,8 +27,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from envmanip_tamp.errors import InputError
-from envmanip_tamp.errors import Problem as Issue
+from envmanip_tamp.errors import InputError, InputProblem
 from envmanip_tamp.symbolic import model as m
 from envmanip_tamp.symbolic.sexpr import SList, Symbol, read_sexprs, show
 
@@ -65,7 +64,7 @@ class Problem:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         objects = dict(self.objects)
-        issues: list[Issue] = []
+        issues: list[InputProblem] = []
         for const in self.domain.constants:
             if objects.setdefault(const.name, const.type) != const.type:
                 issues.append(self._issue(
@@ -112,11 +111,11 @@ class Problem:
                        self.goal, self.source)
 
     # -- validation --
-    def _issue(self, what: str, expected: str | None = None) -> Issue:
-        return Issue(self.source, what, expected=expected)
+    def _issue(self, what: str, expected: str | None = None) -> InputProblem:
+        return InputProblem(self.source, what, expected=expected)
 
     def _check_args(self, what: str, args: tuple[str, ...], decl, bound=frozenset()
-                    ) -> list[Issue]:
+                    ) -> list[InputProblem]:
         if len(args) != decl.arity:
             return [self._issue(f"{what}: '{decl.name}' takes {decl.arity} argument(s), got "
                                 f"{len(args)}", decl.signature())]
@@ -135,7 +134,7 @@ class Problem:
         return issues
 
     def _check_atom(self, what: str, atom: GroundAtom, *, bound=frozenset(),
-                    allow_derived: bool = False) -> list[Issue]:
+                    allow_derived: bool = False) -> list[InputProblem]:
         if not atom or not isinstance(atom, tuple) or not all(isinstance(a, str) for a in atom):
             return [self._issue(f"{what}: {atom!r} is not a ground atom",
                                 "a tuple (predicate, arg, ...) of strings")]
@@ -149,8 +148,8 @@ class Problem:
                                 "only fluent and static facts in init")]
         return self._check_args(what, atom[1:], self.domain.predicate(atom[0]), bound)
 
-    def _check_facts(self) -> list[Issue]:
-        issues: list[Issue] = []
+    def _check_facts(self) -> list[InputProblem]:
+        issues: list[InputProblem] = []
         for atom in sorted(self.init):
             issues += self._check_atom(f"init fact {atom_text(atom)}", atom)
         functions = [f.name for f in self.domain.functions]
@@ -168,7 +167,7 @@ class Problem:
         issues += self._check_goal(self.goal, frozenset())
         return issues
 
-    def _check_goal(self, formula: m.Formula, bound: frozenset[str]) -> list[Issue]:
+    def _check_goal(self, formula: m.Formula, bound: frozenset[str]) -> list[InputProblem]:
         match formula:
             case m.Atom(predicate=pred, args=args):
                 return self._check_atom(f"goal atom {formula}", (pred, *args), bound=bound,

@@ -100,30 +100,9 @@ class HMax:
             return self._zero_vector
         if self._goal == _FALSE:
             return None
-        atoms = state.atoms
         n, zero, add = self._n, self._zero, self._add
-        dist: list = [None] * n
-        heap = []
-        for atom in atoms:
-            i = self._positive.get(atom)
-            if i is not None:
-                dist[i] = zero
-                heap.append((zero, i))
-        for atom, i in self._negative:
-            if atom not in atoms:
-                dist[i] = zero
-                heap.append((zero, i))
         plan = self.relaxed_plan
-        support: list = [None] * n if plan else []
-        for op in self._free_ops:
-            c = self._cost[op]
-            for e in self._effects[op]:
-                if dist[e] is None or c < dist[e]:
-                    dist[e] = c
-                    heap.append((c, e))
-                    if plan:
-                        support[e] = op
-        heapq.heapify(heap)
+        dist, heap, support = self._seed(state)
         waiting = list(self._pre_count)
         done = [False] * n
         goal, users, costs, effects = self._goal, self._users, self._cost, self._effects
@@ -156,6 +135,36 @@ class HMax:
                             if plan:
                                 support[e] = op
         return None
+
+    def _seed(self, state: State) -> tuple[list, list, list]:
+        """The evaluation's start: the literals true in ``state`` at cost zero and the effects
+        of the operators without preconditions at their cost, as distances, the heap of them
+        and (for a relaxed plan) the best supporters."""
+        atoms = state.atoms
+        n, zero = self._n, self._zero
+        dist: list = [None] * n
+        heap = []
+        for atom in atoms:
+            i = self._positive.get(atom)
+            if i is not None:
+                dist[i] = zero
+                heap.append((zero, i))
+        for atom, i in self._negative:
+            if atom not in atoms:
+                dist[i] = zero
+                heap.append((zero, i))
+        plan = self.relaxed_plan
+        support: list = [None] * n if plan else []
+        for op in self._free_ops:
+            c = self._cost[op]
+            for e in self._effects[op]:
+                if dist[e] is None or c < dist[e]:
+                    dist[e] = c
+                    heap.append((c, e))
+                    if plan:
+                        support[e] = op
+        heapq.heapify(heap)
+        return dist, heap, support
 
     def _plan_cost(self, goal: int, support: list):
         """The summed cost of the actions of the relaxed plan the best supporters form."""
@@ -345,17 +354,25 @@ class HMax:
             adds, dels = [], []
             self._effects_of(effects, binding, pre, adds, dels)
             self._ops.append(((() if pre == _TRUE else (pre,)), adds, dels, c))
+        self._index(*self._op_lists(zero))
+
+    def _op_lists(self, zero) -> tuple[list, list, list]:
+        """Each operator's precondition nodes, effect nodes and cost: the zero-cost ones first."""
         pre_lists, eff_lists, costs = [], [], []
         for pre, eff, _ in self._zero_ops:
             pre_lists.append(pre)
             eff_lists.append(eff)
             costs.append(zero)
         for pre, adds, dels, c in self._ops:
-            effs = {self._lits[x] for x in map(lambda a: _Lit(a, True), adds) if x in self._lits}
-            effs |= {self._lits[x] for x in map(lambda a: _Lit(a, False), dels) if x in self._lits}
+            effs = {self._lits[x] for x in (_Lit(a, True) for a in adds) if x in self._lits}
+            effs |= {self._lits[x] for x in (_Lit(a, False) for a in dels) if x in self._lits}
             pre_lists.append(pre)
             eff_lists.append(tuple(sorted(effs)))
             costs.append((c[0] if self._scalar else tuple(c)) if c and any(c) else zero)
+        return pre_lists, eff_lists, costs
+
+    def _index(self, pre_lists: list, eff_lists: list, costs: list) -> None:
+        """The tables the evaluation runs on: literal nodes, each node's users, the counts."""
         self._positive = {lit.atom: i for lit, i in self._lits.items() if lit.positive}
         self._negative = [(lit.atom, i) for lit, i in self._lits.items() if not lit.positive]
         self._users: list[list[int]] = [[] for _ in range(self._n)]

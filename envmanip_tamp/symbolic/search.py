@@ -177,39 +177,55 @@ def _astar(task: SearchTask, cost: Callable[[Any], CostVector], heuristic: Heuri
                                       state, True))
                 continue
         if task.goal_reached(state):
-            steps = []
-            while (link := parent[key]) is not None:
-                key, action, after = link
-                steps.append((action, after))
-            return _Found(tuple(reversed(steps)), g), expanded, "solved"
+            return _Found(_steps_to(parent, key), g), expanded, "solved"
         if expanded >= budget:
             return None, expanded, "limit"
         if deadline is not None and expanded % 64 == 0 and time.perf_counter() >= deadline:
             return None, expanded, "limit"
         expanded += 1
-        for action, nxt in task.successors(state):
-            if key == start_key and action in banned_first:
-                continue
-            c = cost(action)
-            if any(x < 0 for x in c):
-                raise ValueError(f"cost {c} of {action} has a negative component")
-            nkey = task.key(nxt)
-            if nkey in banned:
-                continue
-            g2 = _add(g, c)
-            old = best.get(nkey)
-            if old is not None and not g2 < old:
-                continue
-            known = nkey in values
-            hv = values.get(nkey)
-            if known and hv is None:
-                continue  # a known dead end
-            best[nkey] = g2
-            parent[nkey] = (key, action, nxt)
-            bound = _add(g2, hv) if known else max(f, g2)
-            heapq.heappush(heap, (bound, tuple(-x for x in g2), -next(counter), g2, nkey, nxt,
-                                  known))
+        _queue_successors(task, cost, state, key, f, g, banned_first if key == start_key else frozenset(),
+                          banned, best, parent, values, heap, counter)
     return None, expanded, "unreachable"
+
+
+def _steps_to(parent: dict[Hashable, tuple[Hashable, Any, Any] | None], key: Hashable
+              ) -> tuple[tuple[Any, Any], ...]:
+    """The (action, state after it) steps from the start to the state of ``key``."""
+    steps = []
+    while (link := parent[key]) is not None:
+        key, action, after = link
+        steps.append((action, after))
+    return tuple(reversed(steps))
+
+
+def _queue_successors(task: SearchTask, cost: Callable[[Any], CostVector], state: Any, key: Hashable,
+                      f: CostVector, g: CostVector, banned_actions: frozenset, banned: frozenset,
+                      best: dict, parent: dict, values: dict, heap: list, counter: Iterator[int]) -> None:
+    """Queue the successors of ``state`` (popped at ``f``, reached at ``g``) that are reached
+    more cheaply than before, not by an action of ``banned_actions``, not ``banned`` and not
+    known dead ends: under their true ``f`` if their heuristic is known, else under the
+    parent's ``f`` (deferred evaluation, see `_astar`)."""
+    for action, nxt in task.successors(state):
+        if action in banned_actions:
+            continue
+        c = cost(action)
+        if any(x < 0 for x in c):
+            raise ValueError(f"cost {c} of {action} has a negative component")
+        nkey = task.key(nxt)
+        if nkey in banned:
+            continue
+        g2 = _add(g, c)
+        old = best.get(nkey)
+        if old is not None and not g2 < old:
+            continue
+        known = nkey in values
+        hv = values.get(nkey)
+        if known and hv is None:
+            continue  # a known dead end
+        best[nkey] = g2
+        parent[nkey] = (key, action, nxt)
+        bound = _add(g2, hv) if known else max(f, g2)
+        heapq.heappush(heap, (bound, tuple(-x for x in g2), -next(counter), g2, nkey, nxt, known))
 
 
 def plan_search(problem: Problem | SearchTask, cost: Callable[[Any], CostVector], *,

@@ -33,6 +33,9 @@ __all__ = ["SECTIONS", "DomainFile", "SExpr", "SList", "Symbol", "load_domain_fi
 SECTIONS = (":action", ":constants", ":derived", ":functions", ":include", ":predicates",
             ":requirements", ":sampler", ":test", ":types")
 NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")  # a PDDL name, once lower-cased
+MAX_DEPTH = 100
+"""Deepest nesting of parentheses read (the shipped domain needs 8): deeper text is an
+input error, never a recursion too deep for the parser."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,6 +89,9 @@ def read_sexprs(text: str, file: str | Path) -> tuple[SExpr, ...]:
         if kind in ("space", "comment"):
             continue
         if kind == "open":
+            if len(stack) >= MAX_DEPTH:
+                raise InputError.at(file, f"parentheses nested more than {MAX_DEPTH} deep", line=line,
+                                    expected=f"at most {MAX_DEPTH} levels of '('")
             stack.append((line, []))
             continue
         if kind == "close":

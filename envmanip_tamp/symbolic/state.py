@@ -155,47 +155,57 @@ class StaticContext:
     def _stratify(self):
         """Components of mutually recursive derived predicates; reject negative cycles."""
         deps: dict[str, set[tuple[str, bool]]] = {p: set() for p in self.rules}
-
-        def walk(formula: m.Formula, positive: bool, out: set) -> None:
-            match formula:
-                case m.Atom(predicate=pred) if pred in self.rules:
-                    out.add((pred, positive))
-                case m.Not(body=body):
-                    walk(body, not positive, out)
-                case m.Imply(condition=c, consequence=d):
-                    walk(c, not positive, out)
-                    walk(d, positive, out)
-                case m.And(parts=parts) | m.Or(parts=parts):
-                    for p in parts:
-                        walk(p, positive, out)
-                case m.Exists(body=body) | m.ForAll(body=body):
-                    walk(body, positive, out)
-
         for rule in self.domain.derived:
-            walk(rule.body, True, deps[rule.predicate])
-        reach = {p: {q for q, _ in deps[p]} for p in deps}
-        changed = True
-        while changed:  # transitive closure: a few derived predicates
-            changed = False
-            for p in reach:
-                extra = set().union(*(reach[q] for q in reach[p])) - reach[p]
-                if extra:
-                    reach[p] |= extra
-                    changed = True
+            _derived_uses(rule.body, True, deps[rule.predicate], self.rules)
+        reach = _closure({p: {q for q, _ in deps[p]} for p in deps})
         components = {p: frozenset({p} | {q for q in reach[p] if p in reach[q]}) for p in deps}
         for p, ds in deps.items():
             for q, positive in ds:
                 if not positive and q in components[p]:
-                    rule = next(r for r in self.domain.derived if r.predicate == p)
-                    raise InputError.at(
-                        rule.source.file if rule.source else self.problem.source,
-                        f"derived predicate '{p}' depends negatively on '{q}', which depends "
-                        f"on '{p}': the rules are not stratified",
-                        expected="negation only of fluents, static facts or derived "
-                                 "predicates that do not depend back on this one",
-                        line=rule.source.line if rule.source else None)
+                    self._negative_cycle(p, q)
         recursive = frozenset(p for p in deps if p in reach[p])
         return MappingProxyType(components), recursive
+
+    def _negative_cycle(self, p: str, q: str) -> None:
+        rule = next(r for r in self.domain.derived if r.predicate == p)
+        raise InputError.at(
+            rule.source.file if rule.source else self.problem.source,
+            f"derived predicate '{p}' depends negatively on '{q}', which depends "
+            f"on '{p}': the rules are not stratified",
+            expected="negation only of fluents, static facts or derived "
+                     "predicates that do not depend back on this one",
+            line=rule.source.line if rule.source else None)
+
+
+def _derived_uses(formula: m.Formula, positive: bool, out: set, rules) -> None:
+    """Add to ``out`` the derived predicates (those of ``rules``) that ``formula`` uses, each
+    with whether it is used positively."""
+    match formula:
+        case m.Atom(predicate=pred) if pred in rules:
+            out.add((pred, positive))
+        case m.Not(body=body):
+            _derived_uses(body, not positive, out, rules)
+        case m.Imply(condition=c, consequence=d):
+            _derived_uses(c, not positive, out, rules)
+            _derived_uses(d, positive, out, rules)
+        case m.And(parts=parts) | m.Or(parts=parts):
+            for p in parts:
+                _derived_uses(p, positive, out, rules)
+        case m.Exists(body=body) | m.ForAll(body=body):
+            _derived_uses(body, positive, out, rules)
+
+
+def _closure(reach: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The transitive closure of ``reach`` (predicate -> those it uses), in place."""
+    changed = True
+    while changed:  # a few derived predicates
+        changed = False
+        for uses in reach.values():
+            extra = set().union(*(reach[q] for q in uses)) - uses
+            if extra:
+                uses |= extra
+                changed = True
+    return reach
 
 
 # ------------------------------------------------------------------------------ facts

@@ -132,6 +132,45 @@ def separation(a: Footprint, b: Footprint) -> float:
     return best
 
 
+def rectangle_gaps(centres: np.ndarray, axes: np.ndarray, half: np.ndarray, corners: np.ndarray, *,
+                   disk_centres: np.ndarray | None = None, radius: float = 0.0,
+                   vertices: np.ndarray | None = None) -> np.ndarray:
+    """`separation`, vectorised over pairs: the largest separating-axis gap (m; <= 0 when they
+    overlap) between each of ``n`` rectangles and its partner, a disk or a convex polygon.
+
+    Rectangles: ``centres`` (n, 2), unit ``axes`` (n, 2, 2) (rows: along, across), ``half``
+    its half extents (2,), ``corners`` (n, 4, 2). Partners: disks of ``radius`` at
+    ``disk_centres`` (n, 2), or polygons of ``vertices`` (n, K, 2), counter-clockwise. The axes
+    are `separation`'s: both shapes' edge normals, and for a disk the axis to the rectangle's
+    nearest corner (left out where the disk's centre is on that corner)."""
+
+    def rect_interval(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        centre = np.einsum("nd,nkd->nk", centres, axis)
+        reach = (half[0] * np.abs(np.einsum("nd,nkd->nk", axes[:, 0], axis))
+                 + half[1] * np.abs(np.einsum("nd,nkd->nk", axes[:, 1], axis)))
+        return centre - reach, centre + reach
+
+    if vertices is None:
+        diffs = corners - disk_centres[:, None, :]
+        closest = diffs[np.arange(len(centres)), np.argmin(np.einsum("nid,nid->ni", diffs, diffs), axis=1)]
+        norm = np.linalg.norm(closest, axis=1, keepdims=True)
+        extra = np.where(norm > 1e-12, closest / np.maximum(norm, 1e-300), axes[:, 0])
+        axis = np.concatenate([axes, extra[:, None, :]], axis=1)  # (n, 3, 2)
+        amin, amax = rect_interval(axis)
+        c = np.einsum("nd,nkd->nk", disk_centres, axis)
+        gap = np.maximum(c - radius - amax, amin - (c + radius))
+        if np.any(norm <= 1e-12):  # the disk's centre on a corner: the rectangle's own axes only
+            gap[norm[:, 0] <= 1e-12, 2] = -np.inf
+        return gap.max(axis=1)
+    edges = np.roll(vertices, -1, axis=1) - vertices
+    normals = np.stack([edges[..., 1], -edges[..., 0]], axis=2)
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    axis = np.concatenate([axes, normals], axis=1)  # (n, 2 + K, 2)
+    amin, amax = rect_interval(axis)
+    proj = np.einsum("nmd,nkd->nkm", vertices, axis)
+    return np.maximum(proj.min(axis=2) - amax, amin - proj.max(axis=2)).max(axis=1)
+
+
 def overlaps(a: Footprint, b: Footprint, tol: float = 1e-3) -> bool:
     """True if the footprints overlap by more than ``tol`` (m); touching is allowed."""
     return separation(a, b) < -tol

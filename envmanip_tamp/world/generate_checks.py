@@ -42,8 +42,10 @@ from typing import Any
 import numpy as np
 
 from envmanip_tamp.errors import InputError
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.samplers.base import Budget
-from envmanip_tamp.samplers.cspace_grid import GridSpec, build_grid
+from envmanip_tamp.samplers.cspace_grid import build_grid
+from envmanip_tamp.samplers.floor_raster import GridSpec
 from envmanip_tamp.samplers.walking_path import FootprintWalkingWorld, GoalRegion, path_exists_proof
 from envmanip_tamp.world.footprint import Footprint, overlaps
 from envmanip_tamp.world.generate_parts import (
@@ -55,7 +57,6 @@ from envmanip_tamp.world.generate_parts import (
     plural,
     scene_yaml,
 )
-from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.shapes import Pose2D
 

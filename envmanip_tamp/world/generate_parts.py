@@ -3,7 +3,7 @@ doors, the drawn scene and its counts, masses, walls cut by doorways, the floor 
 (lanes and aprons), and the YAML text a scene file is written as.
 
 The families (`envmanip_tamp.world.generate_rooms`, `envmanip_tamp.world.generate_walls`)
-draw a scene as a *document* (a dict in the scene file format, contract section 2) with
+draw a scene as a *document* (a dict in the scene file format, `docs/contract.md` section 2) with
 what they promise of it (`GeneratedScene`); `envmanip_tamp.world.generate_checks` checks the
 promises; `envmanip_tamp.world.generate` is the registry of the families. Lengths are
 metres, angles radians, masses kilograms.
@@ -129,7 +129,7 @@ class Door:
 
 @dataclass(frozen=True, slots=True)
 class GeneratedScene:
-    """A generated scene document (contract section 2) and what the generator knows of it.
+    """A generated scene document (`docs/contract.md` section 2) and what the generator knows of it.
 
     Attributes:
         family: the name of the family that drew it (`envmanip_tamp.world.generate.FAMILIES`).

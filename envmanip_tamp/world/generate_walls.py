@@ -150,23 +150,7 @@ class WallsParams:
     placement_tries: int = 400
 
     def __post_init__(self) -> None:
-        doors = (ROOMS - 1) * self.doors_per_wall if isinstance(self.doors_per_wall, int) else 0
-        problems = [f"{n} must be a whole number >= {least}, not {getattr(self, n)!r}"
-                    for n, least in (("doors_per_wall", 1), ("objects", max(1, doors)), ("attempts", 1),
-                                     ("placement_tries", 1))
-                    if not isinstance(getattr(self, n), int) or getattr(self, n) < least]
-        if problems and problems[0].startswith("objects") and doors:
-            problems[0] += f" (one table for each of the {doors} doors)"
-        problems += [f"{n} must be > 0, not {getattr(self, n)!r}" for n in (
-            "wall_thickness", "wall_height", "min_room_width", "door_spacing", "end_margin", "hub_margin",
-            "lane_width", "apron_depth", "far_apron_depth", "end_clearance") if not getattr(self, n) > 0]
-        lo, hi = self.door_width
-        if not 0 < lo <= hi:
-            problems.append(f"door_width must be a range 0 < lo <= hi, not {self.door_width!r}")
-        shortest = min((max(s) for s in self.table_sizes), default=0.0)
-        if shortest + 1e-9 < hi + 2.0 * self.table_overlap:
-            problems.append(f"every table must be at least {hi + 2 * self.table_overlap:g} m long to shut a "
-                            f"{hi:g} m door, not {shortest:g} m")
+        problems = _count_problems(self) + _length_problems(self)
         if self.floor is not None:
             problems += _floor_problems(self)
         if not isinstance(self.name, str) or not NAME_PATTERN.fullmatch(self.name):
@@ -175,6 +159,33 @@ class WallsParams:
             problems.append("clutter_weights must be non-negative with a positive sum")
         if problems:
             raise ParameterError("; ".join(problems))
+
+
+def _count_problems(params: WallsParams) -> list[str]:
+    """What is wrong with the parameters that count (doors, objects, attempts, tries)."""
+    doors = (ROOMS - 1) * params.doors_per_wall if isinstance(params.doors_per_wall, int) else 0
+    problems = [f"{n} must be a whole number >= {least}, not {getattr(params, n)!r}"
+                for n, least in (("doors_per_wall", 1), ("objects", max(1, doors)), ("attempts", 1),
+                                 ("placement_tries", 1))
+                if not isinstance(getattr(params, n), int) or getattr(params, n) < least]
+    if problems and problems[0].startswith("objects") and doors:
+        problems[0] += f" (one table for each of the {doors} doors)"
+    return problems
+
+
+def _length_problems(params: WallsParams) -> list[str]:
+    """What is wrong with the lengths (positive; a door range; tables long enough)."""
+    problems = [f"{n} must be > 0, not {getattr(params, n)!r}" for n in (
+        "wall_thickness", "wall_height", "min_room_width", "door_spacing", "end_margin", "hub_margin",
+        "lane_width", "apron_depth", "far_apron_depth", "end_clearance") if not getattr(params, n) > 0]
+    lo, hi = params.door_width
+    if not 0 < lo <= hi:
+        problems.append(f"door_width must be a range 0 < lo <= hi, not {params.door_width!r}")
+    shortest = min((max(s) for s in params.table_sizes), default=0.0)
+    if shortest + 1e-9 < hi + 2.0 * params.table_overlap:
+        problems.append(f"every table must be at least {hi + 2 * params.table_overlap:g} m long to shut a "
+                        f"{hi:g} m door, not {shortest:g} m")
+    return problems
 
 
 def _floor_problems(params: WallsParams) -> list[str]:

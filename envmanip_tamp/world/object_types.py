@@ -20,7 +20,6 @@ from types import MappingProxyType
 
 import numpy as np
 
-from envmanip_tamp.errors import InputError
 from envmanip_tamp.world.shapes import Box, Cylinder, Primitive, Shape
 from envmanip_tamp.world.yamlio import NAME_PATTERN, FieldReader, load_yaml
 
@@ -119,7 +118,7 @@ class ObjectType:
             r = shape.radius / self.shape.radius
             factors = np.array([r, r, shape.height / self.shape.height])
         else:
-            raise ValueError("an override must keep the type's shape kind")
+            raise ValueError("an override must keep the type's shape kind")  # noqa: TRY004 (an input error)
         fx, fy, fz = (float(f) for f in factors)
 
         def scale_point(p: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -174,41 +173,52 @@ def _read_grasps(reader: FieldReader) -> tuple[GraspSpec, ...]:
         reader.add("grasps", "no grasp given", "at least one grasp")
     grasps: list[GraspSpec] = []
     for i, item in enumerate(items):
-        g = reader.child("grasps", item, i)
-        g.check_keys(["name", "hands"], ["symmetry"])
-        name = g.string("name", pattern=NAME_PATTERN)
-        symmetry = g.number("symmetry", default=1.0, minimum=1.0)
-        hands_data = g.mapping("hands")
-        targets: list[HandTarget] = []
-        for hand, spec in (hands_data or {}).items():
-            if hand not in HANDS:
-                g.add("hands", f"unknown hand '{hand}'", "right or left")
-                continue
-            h = g.child(f"hands.{hand}", spec)
-            h.check_keys(["position", "approach"])
-            position = h.vector("position", (3,), what="[x, y, z] in the object frame, m")
-            approach = h.vector("approach", (3,), what="a direction [ax, ay, az]")
-            if position is None or approach is None:
-                continue
-            norm = math.sqrt(sum(a * a for a in approach))
-            if norm < 1e-9:
-                h.add("approach", "zero vector", "a non-zero direction")
-                continue
-            targets.append(HandTarget(hand, position, tuple(a / norm for a in approach)))  # type: ignore[arg-type]
-        if hands_data is not None and not hands_data:
-            g.add("hands", "no hand given", "a mapping right/left -> target")
-        if name is None or not targets or symmetry is None:
-            continue
-        if symmetry != int(symmetry):
-            g.add("symmetry", f"not an integer: {symmetry:g}", "an integer >= 1")
-            continue
-        base = GraspSpec(name, tuple(targets))
-        n = int(symmetry)
-        grasps.extend(base if k == 0 else base.rotated(2 * math.pi * k / n, f"@{k}") for k in range(n))
+        grasps.extend(_read_grasp(reader.child("grasps", item, i)))
     names = [g.name for g in grasps]
     if len(set(names)) != len(names):
         reader.add("grasps", "duplicate grasp names", "unique names")
     return tuple(grasps)
+
+
+def _read_grasp(g: FieldReader) -> list[GraspSpec]:
+    """One grasp entry, and its copies turned about the object's vertical axis (``symmetry``)."""
+    g.check_keys(["name", "hands"], ["symmetry"])
+    name = g.string("name", pattern=NAME_PATTERN)
+    symmetry = g.number("symmetry", default=1.0, minimum=1.0)
+    hands_data = g.mapping("hands")
+    targets: list[HandTarget] = []
+    for hand, spec in (hands_data or {}).items():
+        target = _read_hand_target(g, hand, spec)
+        if target is not None:
+            targets.append(target)
+    if hands_data is not None and not hands_data:
+        g.add("hands", "no hand given", "a mapping right/left -> target")
+    if name is None or not targets or symmetry is None:
+        return []
+    if symmetry != int(symmetry):
+        g.add("symmetry", f"not an integer: {symmetry:g}", "an integer >= 1")
+        return []
+    base = GraspSpec(name, tuple(targets))
+    n = int(symmetry)
+    return [base if k == 0 else base.rotated(2 * math.pi * k / n, f"@{k}") for k in range(n)]
+
+
+def _read_hand_target(g: FieldReader, hand: str, spec: object) -> HandTarget | None:
+    """One hand of a grasp: its grasp point and unit approach direction (None if invalid)."""
+    if hand not in HANDS:
+        g.add("hands", f"unknown hand '{hand}'", "right or left")
+        return None
+    h = g.child(f"hands.{hand}", spec)
+    h.check_keys(["position", "approach"])
+    position = h.vector("position", (3,), what="[x, y, z] in the object frame, m")
+    approach = h.vector("approach", (3,), what="a direction [ax, ay, az]")
+    if position is None or approach is None:
+        return None
+    norm = math.sqrt(sum(a * a for a in approach))
+    if norm < 1e-9:
+        h.add("approach", "zero vector", "a non-zero direction")
+        return None
+    return HandTarget(hand, position, tuple(a / norm for a in approach))  # type: ignore[arg-type]
 
 
 def load_object_type(path: Path) -> ObjectType:
@@ -269,22 +279,3 @@ def available_object_types(geometry_roots: Sequence[Path]) -> list[str]:
     """Names of the type files found under the roots (sorted, without duplicates)."""
     names = {p.stem for root in geometry_roots for p in (root / "objects").glob("*.yaml")}
     return sorted(names)
-
-
-def load_object_types(
-    names: Sequence[str], geometry_roots: Sequence[Path]
-) -> dict[str, ObjectType]:
-    """Load the type files of ``names``; raise listing every missing or bad file."""
-    problems = []
-    types: dict[str, ObjectType] = {}
-    for name in names:
-        path = find_object_type_file(name, geometry_roots)
-        if path is None:
-            continue
-        try:
-            types[name] = load_object_type(path)
-        except InputError as exc:
-            problems.extend(exc.problems)
-    if problems:
-        raise InputError(problems)
-    return types

@@ -19,6 +19,7 @@ above the floor in that posture::
               approach: [1.0, 0.0, 0.0]}       # optional: tool axis the palm closes along
       left: {link: LARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: LHAND_JOINT0}
     nominal_posture: {RLEG_JOINT2: -0.4538, ...}   # rad (m for prismatic joints)
+    walking: {sole: [0.22, 0.14], ...}   # optional, see envmanip_tamp.world.walking_params
 
 Units are SI: metres, radians, kilograms, seconds. ``sole`` and ``tool`` are offsets in the
 named link's frame; a foot's sole frame is the link frame moved there, so a flat foot has its
@@ -32,7 +33,6 @@ from __future__ import annotations
 
 import math
 import re
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +42,8 @@ from typing import Any
 import yaml
 
 from envmanip_tamp.errors import InputError
+from envmanip_tamp.world.urdf_summary import JointInfo, read_urdf
+from envmanip_tamp.world.walking_params import WalkingParameters, parse_walking
 
 FORMAT = "envmanip-robot/1"
 """The ``format`` value of robot description files this module reads."""
@@ -50,30 +52,7 @@ SIDES = ("right", "left")
 """The sides of the body, as keys of ``feet`` and ``hands``."""
 
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
-_ACTUATED_TYPES = ("revolute", "prismatic")
-_UNSUPPORTED_TYPES = ("continuous", "floating", "planar")
 _LIMIT_TOLERANCE = 1e-9  # rad or m: slack when checking the nominal posture against limits
-
-
-@dataclass(frozen=True, slots=True)
-class JointInfo:
-    """An actuated joint of the URDF and its limits.
-
-    lower, upper: position range (rad; m for a prismatic joint).
-    velocity: speed limit (rad/s; m/s). effort: torque limit (N m; N for a prismatic joint).
-    kind: the URDF joint type, ``revolute`` or ``prismatic``.
-    """
-
-    name: str
-    lower: float
-    upper: float
-    velocity: float
-    effort: float
-    kind: str = "revolute"
-
-    def contains(self, value: float, tolerance: float = 0.0) -> bool:
-        """Whether ``value`` (rad or m) lies within the limits, widened by ``tolerance``."""
-        return self.lower - tolerance <= value <= self.upper + tolerance
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,6 +92,7 @@ class RobotDescription:
     nominal_posture: read-only ``joint -> position`` (rad or m) for every actuated joint, in
     URDF order. base_height: root link origin above the floor in that posture, soles on the
     floor, m. joints: the URDF's actuated joints in file order. links: all URDF link names.
+    walking: the ``walking:`` section, or ``None`` for a robot without a walking pattern.
     """
 
     name: str
@@ -127,6 +107,7 @@ class RobotDescription:
     links: tuple[str, ...]
     source: Path
     description: str = ""
+    walking: WalkingParameters | None = None
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -186,7 +167,7 @@ def load_robot_description(path: Path, *, allowed_roots: Sequence[Path]) -> Robo
         "",
         required=("format", "name", "urdf", "root_link", "feet", "hands", "footprint",
                   "nominal_posture", "base_height"),
-        optional=("description",),
+        optional=("description", "walking"),
     )
     fmt = top["format"]
     if fmt != FORMAT:
@@ -196,7 +177,7 @@ def load_robot_description(path: Path, *, allowed_roots: Sequence[Path]) -> Robo
         raise check.error("name", f"bad robot name {name!r}", expected="[A-Za-z][A-Za-z0-9_-]*")
     description = check.string(top.get("description", ""), "description", empty_ok=True)
     urdf_path = _resolve_urdf(check, path, check.string(top["urdf"], "urdf"), allowed_roots)
-    urdf = _read_urdf(urdf_path)
+    urdf = read_urdf(urdf_path)
     joints_by_name = {joint.name: joint for joint in urdf.joints}
 
     root_link = check.string(top["root_link"], "root_link")
@@ -256,6 +237,8 @@ def load_robot_description(path: Path, *, allowed_roots: Sequence[Path]) -> Robo
     footprint = check.vector(top["footprint"], "footprint", 2, positive=True)
     base_height = check.number(top["base_height"], "base_height", positive=True)
     nominal = _nominal_posture(check, top["nominal_posture"], urdf.joints, urdf_path.name)
+    walking = (parse_walking(check, top["walking"], [foot.size for foot in feet.values()])
+               if "walking" in top else None)
 
     return RobotDescription(
         name=name,
@@ -270,6 +253,7 @@ def load_robot_description(path: Path, *, allowed_roots: Sequence[Path]) -> Robo
         links=urdf.links,
         source=path,
         description=description,
+        walking=walking,
     )
 
 
@@ -417,79 +401,3 @@ def _nominal_posture(check: _Checker, value: Any, joints: tuple[JointInfo, ...],
             raise check.error(field, what, expected=f"[{joint.lower:g}, {joint.upper:g}]")
         posture[joint.name] = position
     return MappingProxyType(posture)
-
-
-# --- URDF ------------------------------------------------------------------------------------
-
-@dataclass(frozen=True, slots=True)
-class _UrdfSummary:
-    root_link: str
-    links: tuple[str, ...]
-    joints: tuple[JointInfo, ...]
-
-
-def _read_urdf(path: Path) -> _UrdfSummary:
-    """The link names, root link and actuated joints (file order) of the URDF at ``path``."""
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise InputError.at(path, f"invalid XML: {exc}", line=exc.position[0]) from exc
-    except OSError as exc:
-        raise InputError.at(path, f"cannot read the URDF: {exc}") from exc
-    if root.tag != "robot":
-        raise InputError.at(path, f"the root element is <{root.tag}>", expected="<robot>")
-
-    links = tuple(element.get("name", "") for element in root.findall("link"))
-    if not links or not all(links):
-        raise InputError.at(path, "every <link> needs a name, and there must be one")
-    if len(set(links)) != len(links):
-        raise InputError.at(path, "duplicate link names")
-
-    children: set[str] = set()
-    joints: list[JointInfo] = []
-    for element in root.findall("joint"):
-        name, kind = element.get("name"), element.get("type")
-        where = f"joint {name!r}"
-        parent, child = element.find("parent"), element.find("child")
-        if not name or parent is None or child is None:
-            raise InputError.at(path, f"{where} needs a name, a <parent> and a <child>")
-        for tag, link in (("parent", parent.get("link")), ("child", child.get("link"))):
-            if link not in links:
-                raise InputError.at(path, f"{where}: {tag} link {link!r} is not defined")
-        children.add(child.get("link", ""))
-        if kind in _UNSUPPORTED_TYPES:
-            raise InputError.at(path, f"{where} has the unsupported type {kind!r}",
-                                expected="revolute, prismatic or fixed joints")
-        if kind in _ACTUATED_TYPES:
-            joints.append(_joint_info(path, element, name, kind))
-        elif kind != "fixed":
-            raise InputError.at(path, f"{where} has the unknown type {kind!r}",
-                                expected="revolute, prismatic or fixed")
-    if len({joint.name for joint in joints}) != len(joints):
-        raise InputError.at(path, "duplicate joint names")
-    roots = [link for link in links if link not in children]
-    if len(roots) != 1:
-        raise InputError.at(path, f"the links form {len(roots)} trees",
-                            expected="a single tree of links")
-    return _UrdfSummary(root_link=roots[0], links=links, joints=tuple(joints))
-
-
-def _joint_info(path: Path, element: ET.Element, name: str, kind: str) -> JointInfo:
-    limit = element.find("limit")
-    if limit is None:
-        raise InputError.at(path, f"joint {name!r} has no <limit>",
-                            expected="<limit lower= upper= effort= velocity=>")
-    values: dict[str, float] = {}
-    for attribute in ("lower", "upper", "effort", "velocity"):
-        try:
-            values[attribute] = float(limit.get(attribute, "nan"))
-        except ValueError:
-            values[attribute] = math.nan
-        if not math.isfinite(values[attribute]):
-            raise InputError.at(path, f"joint {name!r}: bad or missing limit {attribute!r}",
-                                expected="a finite number")
-    if values["lower"] > values["upper"]:
-        raise InputError.at(path, f"joint {name!r}: lower limit above upper limit",
-                            expected="lower <= upper")
-    return JointInfo(name, values["lower"], values["upper"], values["velocity"],
-                     values["effort"], kind)

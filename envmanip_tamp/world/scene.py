@@ -1,4 +1,4 @@
-"""The scene model (contract section 2) and its loading and validation.
+"""The scene model (`docs/contract.md` section 2) and its loading and validation.
 
 A scene is the environmental model of paper section IV: the walkable floor, fixed
 geometry, the movable objects (each an instance of an object type file) and the
@@ -13,7 +13,7 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from envmanip_tamp.errors import InputError, Problem
+from envmanip_tamp.errors import InputError, InputProblem
 from envmanip_tamp.world.footprint import Footprint, overlaps
 from envmanip_tamp.world.object_types import (
     ObjectType,
@@ -23,7 +23,14 @@ from envmanip_tamp.world.object_types import (
 )
 from envmanip_tamp.world.robot import RobotDescription, builtin_robot_path, load_robot_description
 from envmanip_tamp.world.shapes import Box, Cylinder, FixedObject, Pose2D, Shape
-from envmanip_tamp.world.yamlio import NAME_PATTERN, FieldReader, load_yaml, resolve_inside
+from envmanip_tamp.world.yamlio import (
+    NAME_PATTERN,
+    FieldReader,
+    describe,
+    is_finite_number,
+    load_yaml,
+    resolve_inside,
+)
 
 SCENE_FORMAT = "envmanip-scene/1"
 DEFAULT_GOAL_TOLERANCE = (0.05, 0.10)
@@ -246,45 +253,59 @@ def _read_goal(reader: FieldReader) -> Goal | None:
 
 def _check_geometry(reader: FieldReader, scene: Scene) -> None:
     """Start/goal inside bounds and clear; objects inside bounds and not overlapping."""
-    lower, upper = scene.bounds
     fixed_fps = [(f, Footprint.of_shape(f.shape, f.pose)) for f in scene.fixed]
+    _check_start(reader, scene, fixed_fps)
+    _check_goal(reader, scene, fixed_fps)
+    _check_objects(reader, scene, fixed_fps)
 
-    def in_bounds(x: float, y: float) -> bool:
-        return lower[0] <= x <= upper[0] and lower[1] <= y <= upper[1]
 
+def _in_bounds(scene: Scene, x: float, y: float) -> bool:
+    lower, upper = scene.bounds
+    return lower[0] <= x <= upper[0] and lower[1] <= y <= upper[1]
+
+
+def _check_start(reader: FieldReader, scene: Scene, fixed_fps: list[tuple[FixedObject, Footprint]]) -> None:
+    """The robot's footprint at the start inside the bounds and clear of every object."""
+    lower, upper = scene.bounds
     start_fp = scene.robot_footprint(scene.start)
-    if not in_bounds(scene.start.x, scene.start.y) or not start_fp.inside_rectangle(lower, upper):
+    if not _in_bounds(scene, scene.start.x, scene.start.y) or not start_fp.inside_rectangle(lower, upper):
         reader.add("robot.start", "the robot's footprint at the start leaves the bounds",
                    f"a pose whose footprint lies inside {list(map(list, scene.bounds))}")
-    else:
-        for f, fp in fixed_fps:
-            if overlaps(start_fp, fp, OVERLAP_TOLERANCE):
-                reader.add("robot.start", f"the robot at the start collides with fixed '{f.name}'",
-                           "a collision-free start")
-        for obj in scene.movable:
-            if overlaps(start_fp, obj.footprint(), OVERLAP_TOLERANCE):
-                reader.add("robot.start", f"the robot at the start collides with movable '{obj.name}'",
-                           "a collision-free start")
+        return
+    for f, fp in fixed_fps:
+        if overlaps(start_fp, fp, OVERLAP_TOLERANCE):
+            reader.add("robot.start", f"the robot at the start collides with fixed '{f.name}'",
+                       "a collision-free start")
+    for obj in scene.movable:
+        if overlaps(start_fp, obj.footprint(), OVERLAP_TOLERANCE):
+            reader.add("robot.start", f"the robot at the start collides with movable '{obj.name}'",
+                       "a collision-free start")
 
+
+def _check_goal(reader: FieldReader, scene: Scene, fixed_fps: list[tuple[FixedObject, Footprint]]) -> None:
+    """The goal inside the bounds, and the robot able to stand there at some allowed heading,
+    inside the bounds and clear of fixed geometry."""
+    lower, upper = scene.bounds
     g = scene.goal
     headings = [g.yaw] if g.yaw is not None else [2 * math.pi * k / GOAL_HEADINGS for k in range(GOAL_HEADINGS)]
-    if not in_bounds(g.x, g.y):
+    if not _in_bounds(scene, g.x, g.y):
         reader.add("goal", "the goal lies outside the bounds", f"a position inside {list(map(list, scene.bounds))}")
-    else:
-        blockers: set[str] = set()
-        free = False
-        for yaw in headings:
-            fp = scene.robot_footprint(Pose2D(g.x, g.y, yaw))
-            hit = [f.name for f, ffp in fixed_fps if overlaps(fp, ffp, OVERLAP_TOLERANCE)]
-            if fp.inside_rectangle(lower, upper) and not hit:
-                free = True
-                break
-            blockers.update(hit)
-        if not free:
-            what = (f"the robot at the goal collides with fixed {', '.join(sorted(blockers))}"
-                    if blockers else "the robot's footprint at the goal leaves the bounds")
-            reader.add("goal", what, "a goal the robot can stand on")
+        return
+    blockers: set[str] = set()
+    for yaw in headings:
+        fp = scene.robot_footprint(Pose2D(g.x, g.y, yaw))
+        hit = [f.name for f, ffp in fixed_fps if overlaps(fp, ffp, OVERLAP_TOLERANCE)]
+        if fp.inside_rectangle(lower, upper) and not hit:
+            return
+        blockers.update(hit)
+    what = (f"the robot at the goal collides with fixed {', '.join(sorted(blockers))}"
+            if blockers else "the robot's footprint at the goal leaves the bounds")
+    reader.add("goal", what, "a goal the robot can stand on")
 
+
+def _check_objects(reader: FieldReader, scene: Scene, fixed_fps: list[tuple[FixedObject, Footprint]]) -> None:
+    """Every movable inside the bounds, clear of fixed geometry and of the other movables."""
+    lower, upper = scene.bounds
     fps = [(obj, obj.footprint()) for obj in scene.movable]
     # footprints that overlap have overlapping bounds: the exact test only for those
     fixed_boxes = [fp.bounds() for _, fp in fixed_fps]
@@ -310,8 +331,54 @@ def _boxes_meet(a: tuple[float, float, float, float], b: tuple[float, float, flo
     return min(a[2], b[2]) > max(a[0], b[0]) and min(a[3], b[3]) > max(a[1], b[1])
 
 
-def _at(reader: FieldReader, line: int | None, field: str, what: str, expected: str) -> Problem:
-    return Problem(str(reader.file), what, line, field, expected)
+def _at(reader: FieldReader, line: int | None, field: str, what: str, expected: str) -> InputProblem:
+    return InputProblem(str(reader.file), what, line, field, expected)
+
+
+def _read_bounds(reader: FieldReader) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """The ``bounds`` rectangle ``((xmin, ymin), (xmax, ymax))`` (m), or None if invalid."""
+    raw_bounds = reader.data.get("bounds")
+    if "bounds" not in reader.data:
+        return None
+    ok = (
+        isinstance(raw_bounds, list) and len(raw_bounds) == 2
+        and all(isinstance(c, list) and len(c) == 2 for c in raw_bounds)
+        and all(is_finite_number(v) for c in raw_bounds for v in c)
+    )
+    if not ok:
+        reader.add("bounds", f"invalid bounds {describe(raw_bounds)}", "[[xmin, ymin], [xmax, ymax]] of finite numbers")
+    elif not (raw_bounds[0][0] < raw_bounds[1][0] and raw_bounds[0][1] < raw_bounds[1][1]):
+        reader.add("bounds", "empty rectangle", "xmin < xmax and ymin < ymax")
+    else:
+        return ((float(raw_bounds[0][0]), float(raw_bounds[0][1])),
+                (float(raw_bounds[1][0]), float(raw_bounds[1][1])))
+    return None
+
+
+def _read_objects(reader: FieldReader, movable_types: Collection[str], geometry_roots: Sequence[Path]
+                  ) -> tuple[list[FixedObject], list[MovableObject]]:
+    """The ``fixed`` and ``movable`` objects that read well; names unique across both."""
+    fixed = []
+    for i, item in enumerate(reader.sequence("fixed", required=False) or []):
+        obj = _read_fixed(reader, i, item)
+        if obj is not None:
+            fixed.append(obj)
+    movable = []
+    cache: dict[str, ObjectType | None] = {}
+    for i, item in enumerate(reader.sequence("movable", required=False) or []):
+        obj = _read_movable(reader, i, item, movable_types, geometry_roots, cache)
+        if obj is not None:
+            movable.append(obj)
+
+    seen: dict[str, str] = {}
+    for kind, objs in (("fixed", fixed), ("movable", movable)):
+        for i, obj in enumerate(objs):
+            if obj.name in seen:
+                reader.problems.append(_at(reader, obj.line, f"{kind}[{i}].name",
+                                           f"duplicate name '{obj.name}' (also a {seen[obj.name]} object)",
+                                           "names unique within the scene"))
+            seen[obj.name] = kind
+    return fixed, movable
 
 
 def load_scene(
@@ -343,48 +410,14 @@ def load_scene(
     name = reader.string("name", pattern=NAME_PATTERN)
     description = reader.string("description", required=False, default="")
 
-    bounds = None
-    raw_bounds = reader.data.get("bounds")
-    if "bounds" in reader.data:
-        ok = (
-            isinstance(raw_bounds, list) and len(raw_bounds) == 2
-            and all(isinstance(c, list) and len(c) == 2 for c in raw_bounds)
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                    for c in raw_bounds for v in c)
-        )
-        if not ok:
-            reader.add("bounds", f"invalid bounds {raw_bounds!r}", "[[xmin, ymin], [xmax, ymax]] of finite numbers")
-        elif not (raw_bounds[0][0] < raw_bounds[1][0] and raw_bounds[0][1] < raw_bounds[1][1]):
-            reader.add("bounds", "empty rectangle", "xmin < xmax and ymin < ymax")
-        else:
-            bounds = ((float(raw_bounds[0][0]), float(raw_bounds[0][1])),
-                      (float(raw_bounds[1][0]), float(raw_bounds[1][1])))
+    bounds = _read_bounds(reader)
 
     scene_dir = path.resolve().parent
     allowed = (scene_dir, *geometry_roots, *extra_roots)
     robot, start = _read_robot(reader, scene_dir, geometry_roots, allowed)
     goal = _read_goal(reader)
 
-    fixed = []
-    for i, item in enumerate(reader.sequence("fixed", required=False) or []):
-        obj = _read_fixed(reader, i, item)
-        if obj is not None:
-            fixed.append(obj)
-    movable = []
-    cache: dict[str, ObjectType | None] = {}
-    for i, item in enumerate(reader.sequence("movable", required=False) or []):
-        obj = _read_movable(reader, i, item, movable_types, geometry_roots, cache)
-        if obj is not None:
-            movable.append(obj)
-
-    seen: dict[str, str] = {}
-    for kind, objs in (("fixed", fixed), ("movable", movable)):
-        for i, obj in enumerate(objs):
-            if obj.name in seen:
-                reader.problems.append(_at(reader, obj.line, f"{kind}[{i}].name",
-                                           f"duplicate name '{obj.name}' (also a {seen[obj.name]} object)",
-                                           "names unique within the scene"))
-            seen[obj.name] = kind
+    fixed, movable = _read_objects(reader, movable_types, geometry_roots)
 
     if reader.problems or None in (name, bounds, robot, start, goal):
         reader.raise_if_problems()

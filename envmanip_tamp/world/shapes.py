@@ -1,7 +1,8 @@
-"""Geometric values of the scene: floor poses and primitive shapes.
+"""Geometric values of the scene: primitive shapes and fixed objects.
 
-All lengths in metres, angles in radians. A floor pose ``(x, y, yaw)`` places a
-footprint centre on the floor (z = 0) turned by ``yaw`` about the vertical axis.
+All lengths in metres, angles in radians. Floor poses and their algebra live in
+`envmanip_tamp.world.se2` (``Pose2D`` and ``wrap_angle`` are imported here for the many
+modules that take them with the shapes).
 """
 
 from __future__ import annotations
@@ -11,40 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from envmanip_tamp.world.se2 import Pose2D, wrap_angle
 
-def wrap_angle(angle: float) -> float:
-    """Map an angle (rad) into [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@dataclass(frozen=True, slots=True)
-class Pose2D:
-    """A pose on the floor: position (m) and heading ``yaw`` (rad) about +z."""
-
-    x: float
-    y: float
-    yaw: float = 0.0
-
-    @classmethod
-    def of(cls, values: tuple[float, ...] | list[float]) -> Pose2D:
-        """From ``[x, y]`` or ``[x, y, yaw]``."""
-        return cls(float(values[0]), float(values[1]), float(values[2]) if len(values) > 2 else 0.0)
-
-    def as_tuple(self) -> tuple[float, float, float]:
-        return (self.x, self.y, self.yaw)
-
-    def rotation(self) -> np.ndarray:
-        """The 2x2 rotation matrix of ``yaw``."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.array([[c, -s], [s, c]])
-
-    def transform_points(self, points: np.ndarray) -> np.ndarray:
-        """Map (N, 2) points from this pose's frame into the world frame."""
-        return np.asarray(points, dtype=float) @ self.rotation().T + np.array([self.x, self.y])
-
-    def distance_to(self, other: Pose2D) -> float:
-        """Euclidean distance of the positions (m)."""
-        return math.hypot(self.x - other.x, self.y - other.y)
+__all__ = ["Box", "Cylinder", "FixedObject", "Pose2D", "Primitive", "Shape", "wrap_angle"]
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,9 +16,20 @@ from typing import Any
 
 import yaml
 
-from envmanip_tamp.errors import InputError, Problem
+from envmanip_tamp.errors import InputError, InputProblem
 
 NAME_PATTERN = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
+
+
+def is_finite_number(value: Any) -> bool:
+    """Whether ``value`` is an int or float (not a bool) that is a finite float: NaN, the
+    infinities and integers too large for a float (``10**400``) are not."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 class LinedDict(dict):
@@ -85,8 +96,16 @@ def load_yaml(path: Path) -> Any:
         line = mark.line + 1 if mark is not None else None
         what = exc.problem or exc.context or "invalid YAML"
         raise InputError.at(path, f"YAML syntax error: {what}", line=line) from None
+    except yaml.reader.ReaderError as exc:  # a control character: its message spans lines
+        line = text.count("\n", 0, exc.position) + 1
+        char = chr(exc.character) if isinstance(exc.character, int) else exc.character
+        raise InputError.at(path, f"YAML syntax error: character {char!r} is not allowed", line=line,
+                            expected="printable text") from None
     except yaml.YAMLError as exc:
-        raise InputError.at(path, f"YAML syntax error: {exc}") from None
+        raise InputError.at(path, f"YAML syntax error: {' '.join(str(exc).split())}") from None
+    except RecursionError:
+        raise InputError.at(path, "YAML nested too deeply to read",
+                            expected="a scene of mappings and lists a few levels deep") from None
 
 
 def describe(value: Any) -> str:
@@ -114,7 +133,7 @@ class FieldReader:
         file: Path,
         data: Any,
         prefix: str = "",
-        problems: list[Problem] | None = None,
+        problems: list[InputProblem] | None = None,
         line: int | None = None,
     ):
         self.file = file
@@ -158,7 +177,7 @@ class FieldReader:
     def add(self, key: str | None, what: str, expected: str | None = None) -> None:
         """Record a problem with field ``key`` (or with the mapping itself)."""
         self.problems.append(
-            Problem(str(self.file), what, self.line_of(key), self.field_name(key), expected)
+            InputProblem(str(self.file), what, self.line_of(key), self.field_name(key), expected)
         )
 
     def raise_if_problems(self) -> None:
@@ -217,10 +236,10 @@ class FieldReader:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.add(key, f"not a number: {describe(value)}", "a finite number")
             return None
-        value = float(value)
-        if not math.isfinite(value):
-            self.add(key, f"non-finite number {value}", "a finite number")
+        if not is_finite_number(value):
+            self.add(key, f"non-finite number {describe(value)}", "a finite number")
             return None
+        value = float(value)
         if positive and value <= 0.0:
             self.add(key, f"must be positive, found {value:g}", "a number > 0")
             return None
@@ -256,8 +275,8 @@ class FieldReader:
             if isinstance(item, bool) or not isinstance(item, (int, float)):
                 self.add(key, f"not a number: {describe(item)}", expected)
                 return None
-            if not math.isfinite(float(item)):
-                self.add(key, f"non-finite number {item}", "finite numbers")
+            if not is_finite_number(item):
+                self.add(key, f"non-finite number {describe(item)}", "finite numbers")
                 return None
             if positive and item <= 0:
                 self.add(key, f"must be positive, found {item}", "numbers > 0")

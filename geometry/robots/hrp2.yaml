@@ -53,3 +53,37 @@ nominal_posture:
   RLEG_JOINT3: 0.8726646260
   RLEG_JOINT4: -0.4188790205
   RLEG_JOINT5: 0.0
+# Walking: footstep limits and the timing of the ZMP-based walking pattern (preview control
+# of the cart-table model, Kajita et al., ICRA 2003). Optional: without it a robot has no
+# walking pattern. Read by envmanip_tamp/world/walking_params.py; SI units (m, rad, s).
+walking:
+  # ZMP support rectangle of a sole, length x width: HRP-2's sole is about 0.22 x 0.14 m
+  # (Kaneko et al., ICRA 2004); it lies inside this model's 0.24 x 0.14 m foot plate (feet.size),
+  # so a ZMP inside it is at least 1 cm from the plate's toe and heel.
+  sole: [0.22, 0.14]
+  # Sole centres of a stance, in the base frame: (sole_forward, +-foot_separation/2). Taken from
+  # the model, so that walks end on the stances the whole-body IK stands on: in the nominal
+  # posture pinocchio puts the sole centres at (0.02449, +-0.08) m from the base pose
+  # (tests/walking/test_walking_parameters.py recomputes them). HRP-2 itself stands with its
+  # feet about 0.21 m apart; this model's hips are narrower (0.06 m + 0.02 m sole offset a side).
+  foot_separation: 0.16
+  sole_forward: 0.0245
+  # Swing foot relative to the support foot (its sole frame), the reachable-step bounds of
+  # HRP-2-class footstep planners (Chestnutt et al., ICRA 2005; the step-set bounds of the ROS
+  # footstep_planner, scaled to HRP-2): 0.22 m forward, 0.10 m backward, 0.12 m outward beyond
+  # the separation, 0.02 m inward (with this model's 0.16 m separation and 0.14 m wide plates,
+  # the soles then just touch), the foot turned at most 0.7 rad away from the body. Towards it the
+  # planners allow 0.4 rad, but this model's knees and shins then collide in the whole-body
+  # walking motion (up to 2.8 cm of overlap at 0.2-0.4 rad; collision-free at 0.1 rad,
+  # tests/walking/test_motion.py), so turn_in is 0.1 rad: a turn takes more, smaller steps.
+  step_limits: {forward: 0.22, backward: 0.10, outward: 0.12, inward: 0.02, turn_out: 0.7, turn_in: 0.1}
+  # Step timing of HRP-2 walking experiments (Kajita et al., ICRA 2003; Kaneko et al., ICRA 2004):
+  # 0.7 s single support and 0.1 s double support, 0.8 s a step.
+  single_support: 0.7
+  double_support: 0.1
+  # Sole clearance at mid-swing on flat floors (Kajita et al. 2003 use a few centimetres).
+  swing_height: 0.05
+  # CoM height of the walking posture (the nominal half-sitting posture, 58 kg): pinocchio's
+  # centerOfMass of hrp2.urdf at nominal_posture, base at base_height, is 0.76068 m
+  # (recomputed by tests/walking/test_walking_parameters.py).
+  com_height: 0.7607

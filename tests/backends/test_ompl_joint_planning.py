@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -36,7 +38,7 @@ def test_path_around_a_ball_is_valid_state_by_state():
         np.testing.assert_array_equal(path[0], start)
         np.testing.assert_array_equal(path[-1], goal)
         assert np.all(path >= LOWER) and np.all(path <= UPPER)
-        dense = np.vstack([path[:1]] + [interpolate_joints(a, b, 0.05) for a, b in zip(path, path[1:])])
+        dense = np.vstack([path[:1]] + [interpolate_joints(a, b, 0.05) for a, b in itertools.pairwise(path)])
         assert all(outside_ball(x) for x in dense)
     length = lambda p: np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
     assert length(plan.path) <= length(plan.raw_path) + 1e-9

@@ -32,6 +32,7 @@ def sweep(tmp_path_factory):
     return out, result
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_sweep_writes_every_file_of_the_contract(sweep):
     out, result = sweep
     for name in (
@@ -54,6 +55,7 @@ def test_sweep_writes_every_file_of_the_contract(sweep):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_sweep_has_a_row_per_scene_strategy_cost_and_seed_with_the_catalogued_outcome(sweep):
     out, _ = sweep
     rows = read_rows(out / "results.json")
@@ -86,6 +88,7 @@ def test_sweep_has_a_row_per_scene_strategy_cost_and_seed_with_the_catalogued_ou
         assert plan["metrics"]["walk_efficiency"] == pytest.approx(row.walk_efficiency)
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_report_has_a_table_line_per_group_and_embeds_its_pictures(sweep):
     out, _ = sweep
     md = (out / "report.md").read_text()
@@ -134,6 +137,7 @@ def test_bad_option_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, opti
     assert not out.exists()
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_walk_planners_are_an_axis_of_the_sweep_with_real_runs(tmp_path, capsys):
     out = tmp_path / "out"
     options = ["--strategies", "task-graph", "--costs", "distance", "--walk-planners", "lattice,rrtconnect"]
@@ -187,6 +191,7 @@ def test_earlier_results_without_resume_and_dask_missing_are_refused(tmp_path, c
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_dask_cluster_gives_the_same_rows_as_local_processes(sweep, tmp_path):
     distributed = pytest.importorskip("distributed")
     out, _ = sweep

@@ -9,7 +9,7 @@ import pytest
 
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.plan import Metrics, Plan, plan_to_json, read_plan
-from envmanip_tamp.plan.io import plan_from_json
+from envmanip_tamp.plan.reader import plan_from_json
 from tests.conftest import REPO
 
 OLD_PLAN = REPO / "tests" / "fixtures" / "plans" / "doorway_solved.json"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from envmanip_tamp.plan.io import read_plan
+from envmanip_tamp.plan.reader import read_plan
 from envmanip_tamp.world.scene import Scene, load_scene
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures"

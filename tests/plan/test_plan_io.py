@@ -21,7 +21,7 @@ from envmanip_tamp.plan import (
     read_plan,
     write_plan,
 )
-from envmanip_tamp.plan.io import plan_from_json
+from envmanip_tamp.plan.reader import plan_from_json
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures" / "plans"
 SOLVED = FIXTURES / "doorway_solved.json"
@@ -40,23 +40,23 @@ def problems_of(data: dict | str, tmp_path: Path) -> list[str]:
 
 
 def small_plan(**changes) -> Plan:
-    fields = dict(
-        status="solved",
-        scene="doorway",
-        domain="envmanip",
-        strategy="task-graph",
-        cost="distance",
-        seed=3,
-        displaced=("red_chair_1",),
-        metrics=Metrics(
+    fields = {
+        "status": "solved",
+        "scene": "doorway",
+        "domain": "envmanip",
+        "strategy": "task-graph",
+        "cost": "distance",
+        "seed": 3,
+        "displaced": ("red_chair_1",),
+        "metrics": Metrics(
             cost=2.0,
             walk_distance=2.0,
             workload=3.0,
             planning_time_s=0.25,
             sampler_calls={"stance": 1, "path": 4},
         ),
-        joint_names=("J0", "J1"),
-        steps=(
+        "joint_names": ("J0", "J1"),
+        "steps": (
             WalkStep("(walk q0 q1)", [(0.8, 2.0, 0.0), (2.35, 2.0, 0.0)]),
             GraspStep("(grasp red_chair_1)", "red_chair_1", (2.35, 2.0, 0.0), [(0.0, 0.0), (0.1, -0.1)]),
             DisplaceStep(
@@ -70,7 +70,7 @@ def small_plan(**changes) -> Plan:
             ),
             ReleaseStep("(release red_chair_1)", "red_chair_1", [(0.1, -0.1), (0.0, 0.0)]),
         ),
-    )
+    }
     fields.update(changes)
     return Plan(**fields)
 
@@ -181,8 +181,8 @@ def test_a_failed_plan_file_reads_back_and_needs_a_reason_and_no_steps(tmp_path)
     data = json.loads(plan_to_json(plan))
     data["reason"] = None
     assert problems_of(data, tmp_path) == [
-        f"{tmp_path / 'plan.json'}: reason: a failed plan needs a reason, found None "
-        "(expected a non-empty string saying why there is no plan)"
+        (f"{tmp_path / 'plan.json'}: reason: a failed plan needs a reason, found None "
+        "(expected a non-empty string saying why there is no plan)")
     ]
     data = fixture_data()
     data.update(status="failed", reason="gave up")
@@ -491,8 +491,8 @@ def test_json_syntax_error_names_the_line(tmp_path):
     line = next(i for i, s in enumerate(text.splitlines(), 1) if '"displaced"' in s)
     problems = problems_of(text, tmp_path)
     assert problems == [
-        f"{tmp_path / 'plan.json'}:{line}: JSON syntax error: Expecting ',' delimiter (column 3) "
-        "(expected a JSON plan file)"
+        (f"{tmp_path / 'plan.json'}:{line}: JSON syntax error: Expecting ',' delimiter (column 3) "
+        "(expected a JSON plan file)")
     ]
 
 

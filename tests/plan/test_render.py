@@ -13,13 +13,13 @@ from matplotlib.image import imread
 
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.plan import Metrics, Plan
-from envmanip_tamp.plan.labels import LABEL_ZORDER
-from envmanip_tamp.plan.render import (
+from envmanip_tamp.render import (
     draw_scene,
     render_3d,
     render_top_down,
     top_down_figure,
 )
+from envmanip_tamp.render.labels import LABEL_ZORDER
 from envmanip_tamp.world.object_types import fallback_colour
 
 

@@ -11,14 +11,15 @@ import pytest
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
-from envmanip_tamp.plan.io import plan_from_json, plan_to_json
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, Metrics, Plan, ReleaseStep, WalkStep
-from envmanip_tamp.plan.validate import CHECKS, Violation, validate_plan
+from envmanip_tamp.plan.reader import plan_from_json
+from envmanip_tamp.plan.writer import plan_to_json
 from envmanip_tamp.samplers.base import Budget
 from envmanip_tamp.samplers.motion_phases import reach_motion, release_motion
 from envmanip_tamp.samplers.walking_path import sample_walking_path
 from envmanip_tamp.samplers.walking_world import FclWalkingWorld
 from envmanip_tamp.samplers.whole_body_ik import grasp_targets, solve_grasp_posture
+from envmanip_tamp.validation import CHECKS, Violation, validate_plan
 from envmanip_tamp.world.scene import Goal
 from envmanip_tamp.world.shapes import Box, FixedObject, Pose2D
 from tests.plan.conftest import fixture_scene

@@ -3,11 +3,13 @@ plan's walk efficiency from them."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
 
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, Plan, ReleaseStep, WalkStep
 from envmanip_tamp.plan.walk_bound import (
     ARC_SAGITTA_M,
@@ -20,9 +22,8 @@ from envmanip_tamp.plan.walk_bound import (
     inscribed_radius,
     walk_efficiency,
 )
-from envmanip_tamp.samplers.cspace_grid import signed_distance
+from envmanip_tamp.samplers.clearance import signed_distance
 from envmanip_tamp.world.footprint import Footprint
-from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Pose2D
 from tests.conftest import DOMAIN
 
@@ -181,7 +182,7 @@ def random_obstacles(rng, count: int, keep_clear=None):
 def dense(points, step=0.005) -> np.ndarray:
     points = np.asarray(points, dtype=float)
     pieces = [np.linspace(p, q, max(2, int(np.hypot(*(q - p)) / step) + 1))
-              for p, q in zip(points, points[1:])]
+              for p, q in itertools.pairwise(points)]
     return np.concatenate(pieces)
 
 

@@ -20,7 +20,8 @@ from envmanip_tamp.samplers.carry_path import (
     plan_carry_path,
     segment_valid,
 )
-from envmanip_tamp.samplers.cspace_grid import Body, GridSpec, build_grid, footprint_kernel
+from envmanip_tamp.samplers.cspace_grid import build_grid
+from envmanip_tamp.samplers.floor_raster import Body, GridSpec, footprint_kernel
 from envmanip_tamp.world.footprint import Footprint, separation
 from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D
 from tests.samplers.footprints import FOOT, box
@@ -110,6 +111,7 @@ def test_a_carry_round_a_corner_is_valid_exact_at_both_ends_and_short():
     assert path_length(path) < a.distance_to(Pose2D(2.5, 1.55, 0.0)) + 0.65
 
 
+@pytest.mark.slow  # OMPL's 14 000 exact checks in pure Python: a few seconds
 def test_a_blocked_carry_falls_back_to_ompl_and_then_fails_cleanly():
     # the corridor closed by a wall: no lattice path, OMPL finds none within its checks either
     obstacles = [*corridor_world(), box(1.6, 1.55, 0.2, 0.9, 0.0)]

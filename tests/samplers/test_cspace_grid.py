@@ -16,14 +16,9 @@ import pytest
 from scipy import ndimage
 
 from envmanip_tamp.samplers.base import TimeLimitReached
-from envmanip_tamp.samplers.cspace_grid import (
-    FootprintFilter,
-    GridSpec,
-    build_clearance_field,
-    build_grid,
-    rasterise,
-    signed_distance,
-)
+from envmanip_tamp.samplers.clearance import FootprintFilter, build_clearance_field, signed_distance
+from envmanip_tamp.samplers.cspace_grid import build_grid
+from envmanip_tamp.samplers.floor_raster import GridSpec, rasterise
 from envmanip_tamp.samplers.grid_labels import _label_pairs, _label_structure, _union_roots, label_wrapped
 from envmanip_tamp.samplers.walking_path import (
     FootprintWalkingWorld,

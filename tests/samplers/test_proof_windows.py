@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from envmanip_tamp.samplers import walking_proof as wp
-from envmanip_tamp.samplers.cspace_grid import GridSpec, build_grid, window_around
+from envmanip_tamp.samplers.cspace_grid import build_grid, window_around
+from envmanip_tamp.samplers.floor_raster import GridSpec
 from envmanip_tamp.samplers.walking_path import (
     FootprintWalkingWorld,
     GoalRegion,

@@ -13,22 +13,19 @@ import numpy as np
 import pytest
 
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+from envmanip_tamp.render.reach import draw_reachable_area
+from envmanip_tamp.samplers import reach_map
 from envmanip_tamp.samplers import reachable_area as ra
 from envmanip_tamp.samplers.base import Budget
+from envmanip_tamp.samplers.reach_build import build_reachable_area, mirror_joints
+from envmanip_tamp.samplers.reach_map import ReachableArea, ReachGrid, cache_key, to_stance_frame
 from envmanip_tamp.samplers.reachable_area import (
-    GridSpec,
-    ReachableArea,
-    build_reachable_area,
-    cache_key,
     cache_path,
     default_cache_dir,
-    draw_reachable_area,
     load_or_build,
     load_reachable_area,
-    mirror_joints,
     save_reachable_area,
     shipped_path,
-    to_stance_frame,
 )
 from envmanip_tamp.samplers.whole_body_ik import (
     HandWorldTarget,
@@ -40,7 +37,7 @@ from envmanip_tamp.world.shapes import Pose2D
 
 GEOMETRY = Path(__file__).resolve().parents[2] / "geometry"
 # Coarse (0.1 m), from the body to well beyond arm's length ahead, at chest height.
-GRID = GridSpec(x=(0.0, 1.4), y=(-0.3, 0.3), z=(0.5, 1.1), step=0.1)
+GRID = ReachGrid(x=(0.0, 1.4), y=(-0.3, 0.3), z=(0.5, 1.1), step=0.1)
 
 
 @pytest.fixture(scope="module")
@@ -142,16 +139,16 @@ def test_reachable_cells_are_reached_when_solved_again(area, robot):
 
 
 def test_grid_indexing():
-    grid = GridSpec(x=(0.0, 1.0), y=(-0.5, 0.5), z=(0.0, 0.2), step=0.1)
+    grid = ReachGrid(x=(0.0, 1.0), y=(-0.5, 0.5), z=(0.0, 0.2), step=0.1)
     assert grid.shape == (11, 11, 3)
     assert grid.index((0.0, -0.5, 0.0)) == (0, 0, 0)
     assert grid.index((0.96, 0.04, 0.14)) == (10, 5, 1)
     assert grid.index((1.06, 0.0, 0.0)) is None and grid.index((0.5, -0.56, 0.0)) is None
     assert grid.centre((10, 5, 1)) == pytest.approx([1.0, 0.0, 0.1])
     with pytest.raises(ValueError):
-        GridSpec(step=0.0)
+        ReachGrid(step=0.0)
     with pytest.raises(ValueError):
-        GridSpec(x=(1.0, 0.0))
+        ReachGrid(x=(1.0, 0.0))
 
 
 def test_stance_frame():
@@ -179,7 +176,7 @@ def test_load_or_build_uses_the_cache(area, robot, tmp_path, monkeypatch):
 
 
 def test_load_or_build_builds_and_writes_once(robot, tmp_path, monkeypatch):
-    grid = GridSpec(x=(0.2, 0.4), y=(-0.3, -0.1), z=(0.8, 1.0), step=0.1)
+    grid = ReachGrid(x=(0.2, 0.4), y=(-0.3, -0.1), z=(0.8, 1.0), step=0.1)
     built = load_or_build(robot, tmp_path, grid=grid, workers=1)
     assert built.count("right") == 27  # every cell, and no mirror: the grid is one-sided
     assert cache_path(robot.description, grid, tmp_path).is_file()
@@ -187,20 +184,29 @@ def test_load_or_build_builds_and_writes_once(robot, tmp_path, monkeypatch):
     assert load_or_build(robot, tmp_path, grid=grid) == built
 
 
-def test_key_changes_with_the_robot_files(robot, tmp_path):
+def test_key_changes_with_what_the_map_depends_on_only(robot, tmp_path):
     folder = tmp_path / "robots"
     folder.mkdir()
     for name in ("hrp2.yaml", "hrp2.urdf"):
         shutil.copy(GEOMETRY / "robots" / name, folder / name)
+    description_file = folder / "hrp2.yaml"
 
     def key() -> str:
-        return cache_key(load_robot_description(folder / "hrp2.yaml", allowed_roots=[tmp_path]),
-                         GRID)
+        return cache_key(load_robot_description(description_file, allowed_roots=[tmp_path]), GRID)
+
+    def edit(old: str, new: str) -> None:
+        text = description_file.read_text(encoding="utf-8")
+        assert old in text
+        description_file.write_text(text.replace(old, new, 1), encoding="utf-8")
 
     original = key()
     assert original == cache_key(robot.description, GRID)  # the content counts, not the path
-    with open(folder / "hrp2.yaml", "a", encoding="utf-8") as handle:
+    # prose and the walking parameters play no part in the map: the shipped map stays valid
+    with open(description_file, "a", encoding="utf-8") as handle:
         handle.write("# edited\n")
+    edit("  swing_height: 0.05", "  swing_height: 0.06")
+    assert key() == original
+    edit("base_height: 0.648702", "base_height: 0.648703")
     edited_description = key()
     urdf = folder / "hrp2.urdf"
     urdf.write_text(urdf.read_text(encoding="utf-8").replace('<mass value="0.4"/>',
@@ -208,7 +214,7 @@ def test_key_changes_with_the_robot_files(robot, tmp_path):
                     encoding="utf-8")
     edited_urdf = key()
     assert len({original, edited_description, edited_urdf}) == 3
-    assert cache_key(robot.description, GridSpec(step=0.1)) != original
+    assert cache_key(robot.description, ReachGrid(step=0.1)) != original
     # A map cached for the old files is not loaded for the new ones.
     description = load_robot_description(folder / "hrp2.yaml", allowed_roots=[tmp_path])
     assert cache_path(description, GRID, tmp_path) != cache_path(robot.description, GRID, tmp_path)
@@ -243,7 +249,7 @@ def test_damaged_files_are_ignored(area, robot, tmp_path):
 
 def test_a_damaged_cache_file_falls_back_to_the_shipped_map(robot, tmp_path, monkeypatch):
     shipped = load_reachable_area(shipped_path(robot.description))
-    cached = cache_path(robot.description, GridSpec(), tmp_path)
+    cached = cache_path(robot.description, ReachGrid(), tmp_path)
     cached.parent.mkdir(parents=True, exist_ok=True)
     monkeypatch.setattr(ra, "build_reachable_area", no_build)
     for name, data in corruptions(shipped_path(robot.description).read_bytes()).items():
@@ -276,7 +282,7 @@ def test_the_file_format(area, robot, tmp_path):
     grid = area.grid
     np.savez_compressed(
         tmp_path / "earlier.npz", key=np.array(area.robot_hash), robot=np.array("hrp2"),
-        version=np.array(ra.ALGORITHM_VERSION), ranges=np.array([grid.x, grid.y, grid.z]),
+        version=np.array(reach_map.ALGORITHM_VERSION), ranges=np.array([grid.x, grid.y, grid.z]),
         step=np.array(grid.step), hands=np.array(list(area.maps)),
         **{f"map_{hand}": np.packbits(area.maps[hand], axis=None) for hand in area.maps},
         **{f"postures_{hand}": area.postures[hand] for hand in area.maps})
@@ -305,10 +311,10 @@ def test_the_shipped_map_is_for_the_current_robot_files(name):
                                          allowed_roots=[GEOMETRY])
     shipped = load_reachable_area(shipped_path(description))
     assert shipped is not None, f"{shipped_path(description)} is missing or unreadable"
-    assert shipped.robot_hash == cache_key(description, GridSpec()), (
+    assert shipped.robot_hash == cache_key(description, ReachGrid()), (
         f"{name}'s files (or the map's algorithm) changed since its map was shipped: run "
         f"python tools/build_reachable_area.py {name} --ship")
-    assert shipped.grid == GridSpec() and shipped.postures is not None
+    assert shipped.grid == ReachGrid() and shipped.postures is not None
 
 
 def test_a_fresh_cache_loads_the_shipped_map_without_building(robot, tmp_path, monkeypatch):
@@ -319,7 +325,7 @@ def test_a_fresh_cache_loads_the_shipped_map_without_building(robot, tmp_path, m
     monkeypatch.setattr(ra, "build_reachable_area", no_build)
     area = load_or_build(robot)
     assert not fresh.exists()
-    assert area.robot_hash == cache_key(robot.description, GridSpec()) and area.grid == GridSpec()
+    assert area.robot_hash == cache_key(robot.description, ReachGrid()) and area.grid == ReachGrid()
     assert np.array_equal(area.maps["left"], area.maps["right"][:, ::-1, :])
     assert area.count("right") > 0.5 * area.maps["right"].size
     rng = np.random.default_rng(5)
@@ -336,16 +342,17 @@ def test_a_fresh_cache_loads_the_shipped_map_without_building(robot, tmp_path, m
 
 
 def test_a_shipped_map_counts_by_content_not_by_place(tmp_path, monkeypatch):
-    """The shipped map beside a copy of the robot is used; beside an edited copy it is stale:
-    the map is built (here: the builder is called)."""
+    """The shipped map beside a copy of the robot is used; beside a copy whose posture is
+    edited it is stale: the map is built (here: the builder is called)."""
     monkeypatch.setenv("ENVMANIP_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(ra, "build_reachable_area", no_build)
     copy = copied_robot(tmp_path / "same")
     assert load_or_build(PinocchioRobot(load_copied(copy))).count("right") > 0
 
     edited = copied_robot(tmp_path / "edited")
-    with open(edited, "a", encoding="utf-8") as handle:
-        handle.write("# edited\n")
+    text = edited.read_text(encoding="utf-8")
+    assert "base_height: 0.648702" in text
+    edited.write_text(text.replace("base_height: 0.648702", "base_height: 0.6488", 1), encoding="utf-8")
     with pytest.raises(AssertionError, match="not built"):
         load_or_build(PinocchioRobot(load_copied(edited)))
 
@@ -358,7 +365,7 @@ def test_the_tool_ships_the_map_byte_for_byte(tmp_path, capsys):
     tool = runpy.run_path(str(Path(__file__).resolve().parents[2] / "tools"
                               / "build_reachable_area.py"))
     copy = copied_robot(tmp_path, with_map=False)
-    cached = cache_path(load_copied(copy), GridSpec(), tmp_path / "cache")
+    cached = cache_path(load_copied(copy), ReachGrid(), tmp_path / "cache")
     cached.parent.mkdir()
     shutil.copy(GEOMETRY / "robots" / "hrp2.reachable.npz", cached)
     args = [str(copy), "--ship", "--cache-dir", str(tmp_path / "cache")]
@@ -401,8 +408,8 @@ def test_draw_top_view(area):
         left = draw_reachable_area(ax, area, "left", z_band=band, stance=Pose2D(1.0, 0.0, 0.5))
         columns = area.maps["right"][:, :, 3].any()  # z = 0.8 is layer 3
         assert columns and len(right.get_paths()) == int(area.maps["right"][:, :, 3].sum())
-        assert mcolors.to_hex(right.get_facecolor()[0]) == ra.HAND_COLOURS["right"]
-        assert mcolors.to_hex(left.get_facecolor()[0]) == ra.HAND_COLOURS["left"]
+        assert mcolors.to_hex(right.get_facecolor()[0]) == reach_map.HAND_COLOURS["right"]
+        assert mcolors.to_hex(left.get_facecolor()[0]) == reach_map.HAND_COLOURS["left"]
         # Drawn at the stance: the squares are turned and moved with it.
         vertices = np.vstack([p.vertices for p in left.get_paths()])
         assert vertices[:, 0].min() > 0.7

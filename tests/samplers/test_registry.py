@@ -50,3 +50,43 @@ def test_a_declared_sampler_without_implementation_is_rejected_at_its_line(tmp_p
     (problem,) = info.value.problems
     assert problem.file == str(path) and problem.line == 4
     assert "sampler 'pushing' has no implementation" in problem.what
+
+
+def test_an_action_without_a_plan_step_is_rejected_at_its_line(tmp_path):
+    from envmanip_tamp.strategies.action_steps import check_domain_actions
+
+    path, domain = domain_with(tmp_path, """\
+(define (domain extra)
+  (:include "envmanip.pddl")
+  (:action wave
+    :parameters (?q - conf)
+    :precondition (robot-at ?q)
+    :effect (hand-empty)))
+""")
+    with pytest.raises(InputError) as info:
+        check_domain_actions(domain)
+    (problem,) = info.value.problems
+    assert (problem.file, problem.line) == (str(path), 3)
+    assert "action 'wave' has no plan step" in problem.what and "push" in problem.expected
+
+
+def test_a_static_fact_neither_certified_nor_stated_by_the_scene_is_rejected(tmp_path):
+    from envmanip_tamp.strategies.domain_terms import check_domain_terms
+
+    path, domain = domain_with(tmp_path, """\
+(define (domain extra)
+  (:include "envmanip.pddl")
+  (:predicates (fragile ?o - movable)))
+""")
+    with pytest.raises(InputError) as info:
+        check_domain_terms(domain)
+    (problem,) = info.value.problems
+    assert problem.file == str(path) and "static predicate 'fragile'" in problem.what
+
+
+def test_the_shipped_domain_passes_the_action_and_term_checks(shipped_domain):
+    from envmanip_tamp.strategies.action_steps import check_domain_actions
+    from envmanip_tamp.strategies.domain_terms import check_domain_terms
+
+    check_domain_actions(shipped_domain)
+    check_domain_terms(shipped_domain)

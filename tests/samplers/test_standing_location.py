@@ -13,13 +13,13 @@ import pytest
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome
 from envmanip_tamp.samplers.standing_location import (
     grasp_facing,
     search_standing_location,
     standing_candidates,
 )
-from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 from tests.conftest import DOMAIN, SCENES
 
@@ -80,7 +80,7 @@ def test_stance_reaches_the_grasp_balanced_and_collision_free(hrp2, reachable_ar
 
 @pytest.mark.parametrize("preferred", [0.0, 1.0, math.pi / 2, -2.5])
 def test_heading_closest_to_the_walking_direction_is_preferred(hrp2, reachable_area, lab, preferred):
-    scene, world, bullet = lab
+    scene, _world, _bullet = lab
     # a trash box in the open: its rim grasp repeats every 45 degrees, so some stance
     # faces within 22.5 degrees of any walking direction
     trash = replace(scene.movable_named("blue_trash_box_7"), pose=Pose2D(2.5, 6.5, 0.0))
@@ -105,7 +105,7 @@ def test_candidates_face_the_grasp(hrp2, reachable_area, lab):
 
 
 def test_an_object_walled_in_gives_collision(hrp2, reachable_area, lab):
-    scene, world, bullet = lab
+    scene, _world, _bullet = lab
     obj = scene.movable_named("red_chair_2")
     out = search_standing_location(
         hrp2, reachable_area, obj.type.grasps, obj.pose, footprint_free=lambda pose: False,
@@ -114,7 +114,7 @@ def test_an_object_walled_in_gives_collision(hrp2, reachable_area, lab):
 
 
 def test_an_object_out_of_reach_gives_unreachable(hrp2, reachable_area, lab):
-    scene, world, bullet = lab
+    scene, _world, _bullet = lab
     obj = scene.movable_named("red_chair_2")
     # grasp points 3 m up: no stance has them in the reachable area
     lifted = list(obj.type.grasps)
@@ -127,7 +127,7 @@ def test_an_object_out_of_reach_gives_unreachable(hrp2, reachable_area, lab):
 
 
 def test_same_seed_same_stance(hrp2, reachable_area, lab):
-    scene, world, bullet = lab
+    scene, _world, _bullet = lab
     obj = scene.movable_named("red_chair_3")
     a = search(hrp2, reachable_area, lab, obj, preferred=0.0, seed=3)
     b = search(hrp2, reachable_area, lab, obj, preferred=0.0, seed=3)

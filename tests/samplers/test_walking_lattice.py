@@ -28,7 +28,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from envmanip_tamp.samplers.base import Budget, Failure, TimeLimitReached
-from envmanip_tamp.samplers.cspace_grid import GridSpec, build_grid
+from envmanip_tamp.samplers.cspace_grid import build_grid
+from envmanip_tamp.samplers.floor_raster import GridSpec
 from envmanip_tamp.samplers.walking_lattice import (
     ATTACH_TRIES,
     EPSILON,

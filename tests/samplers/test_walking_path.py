@@ -8,6 +8,7 @@ filtered one.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import subprocess
@@ -22,7 +23,6 @@ import pytest
 from envmanip_tamp.backends.ompl_planning import (
     SE2_PLANNERS,
     SIMPLIFIERS,
-    interpolate_se2,
     ompl_seed,
     plan_se2,
     planner_info,
@@ -43,6 +43,7 @@ from envmanip_tamp.samplers.walking_path import (
 )
 from envmanip_tamp.samplers.walking_world import disk_reachability
 from envmanip_tamp.world.footprint import Footprint, separation
+from envmanip_tamp.world.se2 import interpolate_se2
 from envmanip_tamp.world.shapes import Box, Pose2D, wrap_angle
 from tests.samplers.footprints import FOOT, box
 
@@ -116,7 +117,7 @@ def test_densify_bounds_footprint_motion_and_turns_the_short_way():
     path = np.array([[0.0, 0.0, 3.0], [1.0, 0.5, -3.0], [1.0, 0.5, 1.0], [0.2, 2.0, 1.0]])
     dense = densify(path, 0.02, RADIUS)
     corners = Box((FOOT[0], FOOT[1], 1.0)).footprint_corners()
-    for p, q in zip(dense[:-1], dense[1:]):
+    for p, q in itertools.pairwise(dense):
         a = Pose2D(*p).transform_points(corners)
         b = Pose2D(*q).transform_points(corners)
         assert np.linalg.norm(a - b, axis=1).max() <= 0.02 + 1e-9
@@ -193,11 +194,10 @@ def test_motion_check_agrees_with_a_dense_brute_force_check():
     world = clutter_world(3)
     validity = WalkingValidity(world)
     exact = exact_valid(world)
-    disagree = total = 0
+    disagree = 0
     for a, b in motion_pairs(exact, np.random.default_rng(3), 300, 1.0):
         brute = all(exact(*p) for p in interpolate_se2(a, b, 0.005, RADIUS))
         disagree += validity.motion_valid(a, b, 0.02) != brute
-        total += 1
     assert disagree <= 3  # only collisions thinner than the 2 cm step may be missed
 
 
@@ -309,6 +309,7 @@ DETERMINISM_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 @pytest.mark.parametrize("planner", ["lattice", "rrtconnect"])
 def test_same_seed_same_paths_across_processes(tmp_path, planner):
     script = tmp_path / "plan.py"
@@ -387,7 +388,7 @@ def test_running_out_of_budget_is_no_path():
     assert out.failure is Failure.NO_PATH
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", [0, 2, *(pytest.param(s, marks=pytest.mark.slow) for s in (1, 3, 4, 5))])
 def test_paths_in_clutter_are_valid_and_reach_the_goal(seed):
     world = clutter_world(seed)
     rng = np.random.default_rng(100 + seed)

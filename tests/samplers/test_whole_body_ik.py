@@ -175,7 +175,7 @@ def test_hand_and_sole_jacobians_match_finite_differences(robot, seed):
     for _ in range(3):
         v = rng.normal(size=robot.nv)
         for frame in frames:
-            moved = directional(lambda c: robot.frame_placement(c, frame).translation, robot, q, v)
+            moved = directional(lambda c, frame=frame: robot.frame_placement(c, frame).translation, robot, q, v)
             assert kin.jacobians[frame][:3] @ v == pytest.approx(moved, abs=1e-6), frame
 
 
@@ -186,7 +186,7 @@ def test_sole_rows_match_finite_differences(robot):
     kin = ik.kinematics(robot, q, list(problem.soles), problem.soles)
     v = np.random.default_rng(4).normal(size=robot.nv)
     for frame, target in problem.soles.items():
-        moved = directional(lambda c: ik.sole_error(robot.frame_placement(c, frame), target),
+        moved = directional(lambda c, frame=frame, target=target: ik.sole_error(robot.frame_placement(c, frame), target),
                             robot, q, v)
         assert kin.jacobians[frame] @ v == pytest.approx(moved, abs=1e-6), frame
 

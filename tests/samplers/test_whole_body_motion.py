@@ -400,6 +400,7 @@ DETERMINISM_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_same_seed_same_motion_in_a_fresh_process():
     """Two fresh processes seeded alike plan the same two motions (the second call differs
     from the first only because OMPL's stream has moved on)."""

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 
 

@@ -3,9 +3,10 @@ end-to-end solve tests of every strategy."""
 
 from __future__ import annotations
 
+import pytest
 import yaml
 
-from envmanip_tamp.plan.validate import validate_plan
+from envmanip_tamp.validation import validate_plan
 from envmanip_tamp.world.footprint import Footprint, overlaps
 from envmanip_tamp.world.shapes import Pose2D
 from tests.conftest import REPO
@@ -15,12 +16,18 @@ CATALOGUE = {e["scene"]: e for e in yaml.safe_load((REPO / "tests" / "catalogue.
 SOLVE_CASES = (("paper_lab.yaml", "distance"), ("paper_lab.yaml", "workload"), ("free_walk.yaml", "distance"),
                ("doorway_chair.yaml", "distance"), ("future_blocking.yaml", "distance"),
                ("non_monotone.yaml", "distance"), ("two_routes.yaml", "distance"))
-"""The end-to-end solves of the default suite: (scene, cost)."""
+"""The end-to-end solves of the catalogue: (scene, cost)."""
+DEFAULT_SOLVES = (("paper_lab.yaml", "distance"),)
+"""Those of `SOLVE_CASES` in the default suite (the paper's scene, by each strategy); the others
+are marked ``slow`` (`.ci/run` runs them as its second step)."""
 
 
-def solve_cases(strategy: str) -> list[tuple[str, str]]:
-    """The `SOLVE_CASES` the catalogue says ``strategy`` solves."""
-    return [(scene, cost) for scene, cost in SOLVE_CASES if CATALOGUE[scene]["strategies"][strategy] == "solved"]
+def solve_cases(strategy: str) -> list:
+    """The `SOLVE_CASES` the catalogue says ``strategy`` solves, as ``pytest.param`` values
+    ``(scene, cost)`` with ids ``scene-cost``, those not in `DEFAULT_SOLVES` marked ``slow``."""
+    return [pytest.param(scene, cost, id=f"{scene[:-5]}-{cost}",
+                         marks=() if (scene, cost) in DEFAULT_SOLVES else pytest.mark.slow)
+            for scene, cost in SOLVE_CASES if CATALOGUE[scene]["strategies"][strategy] == "solved"]
 
 
 def assert_catalogued_answer(plan, inputs, scene: str, cost: str) -> None:

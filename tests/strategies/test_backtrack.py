@@ -10,13 +10,13 @@ import time
 
 import pytest
 
-from envmanip_tamp.plan.io import read_plan
+from envmanip_tamp.inputs import load_inputs
+from envmanip_tamp.plan.reader import read_plan
 from envmanip_tamp.strategies.backtrack import _initial_knowledge
 from envmanip_tamp.strategies.knowledge import GOAL, START, Instance, derive_roles
 from envmanip_tamp.strategies.optimism import optimistic_layer
 from envmanip_tamp.strategies.registry import STRATEGIES
 from envmanip_tamp.symbolic import parse_domain
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 from tests.strategies.expectations import CATALOGUE, assert_catalogued_answer, solve_cases
 
@@ -84,8 +84,8 @@ def test_running_out_of_rounds_is_failed_not_a_timeout(doorway, monkeypatch):
 
     monkeypatch.setattr(backtrack, "MAX_ROUNDS", 0)
     result = backtrack.solve_backtrack(doorway, "distance", deadline=time.perf_counter() + 60.0)
-    assert (result.status, result.reason) == ("failed", "gave up: 0 skeletons tried, none bound into a valid "
-                                                        "plan (level 1)")
+    assert (result.status, result.reason) == ("failed", ("gave up: 0 skeletons tried, none bound into a valid "
+                                                        "plan (level 1)"))
 
 
 def run_cli(scene: str, cost: str, tmp_path, seed: int = 0):
@@ -100,7 +100,7 @@ def run_cli(scene: str, cost: str, tmp_path, seed: int = 0):
 CASES = solve_cases("backtrack")
 
 
-@pytest.mark.parametrize("scene,cost", CASES, ids=[f"{s[:-5]}-{c}" for s, c in CASES])
+@pytest.mark.parametrize("scene,cost", CASES)
 def test_backtrack_gives_the_catalogued_answer(scene, cost, tmp_path):
     inputs, plan, _ = run_cli(scene, cost, tmp_path)
     assert CATALOGUE[scene]["strategies"]["backtrack"] == "solved"

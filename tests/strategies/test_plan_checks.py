@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import time
 
+import pytest
+
 from envmanip_tamp.strategies.backtrack import solve_backtrack
 from envmanip_tamp.strategies.task_graph import solve_task_graph
 
@@ -26,6 +28,7 @@ def test_a_route_whose_plan_fails_validation_is_recorded_and_not_reported(doorwa
     assert all("fails validation" in why for _, why in result.attempts)
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_backtrack_never_reports_a_plan_that_fails_validation(doorway):
     checked: list = []
     doorway.check_plan = rejecting(checked)

@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from envmanip_tamp.plan.io import read_plan
+from envmanip_tamp.inputs import load_inputs
+from envmanip_tamp.plan.reader import read_plan
 from envmanip_tamp.planner import solve
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 from tests.strategies.expectations import assert_catalogued_answer, solve_cases
 
@@ -35,7 +35,7 @@ def run_cli(scene: str, cost: str, tmp_path, seed: int = 0):
     return load_inputs(DOMAIN, SCENES / scene), read_plan(out)
 
 
-@pytest.mark.parametrize("scene,cost", CASES, ids=[f"{s[:-5]}-{c}" for s, c in CASES])
+@pytest.mark.parametrize("scene,cost", CASES)
 def test_task_graph_gives_the_catalogued_answer(scene, cost, tmp_path):
     inputs, plan = run_cli(scene, cost, tmp_path)  # as written to and read from its JSON file
     assert_catalogued_answer(plan, inputs, scene, cost)

@@ -11,6 +11,7 @@ from functools import cache
 import networkx as nx
 import pytest
 
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.strategies.task_graph_model import (
     ARC_COSTS,
     GOAL,
@@ -21,7 +22,6 @@ from envmanip_tamp.strategies.task_graph_model import (
     routes,
 )
 from envmanip_tamp.symbolic.costs import UnknownCostError
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 from tests.test_catalogue import ENTRIES, HEADINGS, RESOLUTION
 
@@ -119,7 +119,7 @@ def test_every_route_is_chordless_and_walks_through_shared_regions(name):
     tg = task_graph(name)
     for route in itertools.islice(routes(tg, "distance"), 20):
         path = (START, *route.objects, GOAL)
-        for a, b in zip(path, path[1:]):
+        for a, b in itertools.pairwise(path):
             assert tg.regions[a] & tg.regions[b]
         for i, j in itertools.combinations(range(len(path)), 2):
             if j > i + 1:
@@ -139,7 +139,7 @@ def test_route_cost_sums_its_arcs_under_each_criterion():
     for cost in ARC_COSTS:
         for route in itertools.islice(routes(tg, cost), 5):
             path = (START, *route.objects, GOAL)
-            arcs = [tg.graph.edges[a, b][cost] for a, b in zip(path, path[1:])]
+            arcs = [tg.graph.edges[a, b][cost] for a, b in itertools.pairwise(path)]
             assert route.cost == pytest.approx(sum(arcs))
 
 

@@ -16,12 +16,12 @@ import time
 
 import pytest
 
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.planner import solve
-from envmanip_tamp.samplers.base import Budget, Failure, Outcome, SamplerStats
+from envmanip_tamp.samplers.base import TIME_LIMIT, Budget, Failure, Outcome, SamplerStats
 from envmanip_tamp.strategies import refine, task_graph
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.task_graph import solve_task_graph
-from envmanip_tamp.world.inputs import load_inputs
 from tests.conftest import DOMAIN, SCENES
 
 
@@ -54,7 +54,7 @@ def lab_context(lab):
 def test_a_deadline_already_past_times_out_at_once_with_no_sampler_work(lab_context):
     result = solve_task_graph(lab_context, "distance", deadline=time.perf_counter() - 1.0)
     assert result.status == "timeout"
-    assert result.reason.startswith(refine.TIME_LIMIT)
+    assert result.reason.startswith(TIME_LIMIT)
     assert result.refinement is None
     assert lab_context.stats.calls() == {}
 
@@ -74,7 +74,7 @@ def test_a_deadline_passing_mid_refinement_stops_it_before_the_next_sampler_call
     lab_context.stats = stats = RecordingStats()
     with lab_context.collision.saved():
         out = refine.refine_route(lab_context, ("brown_box_5", "red_chair_2", "red_chair_3"), deadline=deadline)
-    assert out.failure == Failure.BUDGET and out.detail.startswith(refine.TIME_LIMIT), out
+    assert out.failure == Failure.BUDGET and out.detail.startswith(TIME_LIMIT), out
     assert "standing-location" in [name for name, _, _ in stats.started]  # stopped mid-refinement
     assert all(t <= deadline for _, t, _ in stats.started)  # no sampler call began after the deadline
 
@@ -87,11 +87,11 @@ def test_a_route_cut_short_by_the_deadline_is_a_timeout_not_a_failed_route(lab_c
         routes_tried.append(route)
         while time.perf_counter() <= deadline:
             time.sleep(0.005)
-        return Outcome.fail(Failure.BUDGET, f"{refine.TIME_LIMIT} in a test")
+        return Outcome.fail(Failure.BUDGET, f"{TIME_LIMIT} in a test")
 
     monkeypatch.setattr(task_graph, "refine_route", overrunning_refinement)
     result = task_graph.solve_task_graph(lab_context, "distance", deadline=deadline)
-    assert result.status == "timeout" and result.reason.startswith(refine.TIME_LIMIT)
+    assert result.status == "timeout" and result.reason.startswith(TIME_LIMIT)
     assert len(routes_tried) <= 1 and result.attempts == ()
 
 
@@ -108,17 +108,18 @@ def test_every_sampler_budget_of_a_refinement_carries_the_run_deadline(lab_conte
 def test_solve_with_an_expired_limit_reports_timeout_with_a_reason(lab):
     plan = solve(lab, strategy="task-graph", cost="distance", seed=0, time_limit_s=1e-9)
     assert plan.status == "timeout"
-    assert plan.reason.startswith(refine.TIME_LIMIT)
+    assert plan.reason.startswith(TIME_LIMIT)
     assert plan.steps == ()
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_cli_time_limit_half_a_second_on_paper_lab_times_out_near_the_limit(tmp_path):
     out = tmp_path / "plan.json"
     result = subprocess.run([sys.executable, "-m", "envmanip_tamp", "solve", str(DOMAIN), str(SCENES / "paper_lab.yaml"),
                              "--time-limit", "0.5", "-o", str(out)], capture_output=True, text=True, timeout=300)
     assert result.returncode == 1, result.stderr
     plan = json.loads(out.read_text())
-    assert plan["status"] == "timeout" and plan["reason"].startswith(refine.TIME_LIMIT)
+    assert plan["status"] == "timeout" and plan["reason"].startswith(TIME_LIMIT)
     # the contract's rule: the run (reading the inputs and building the world included) returns
     # within the limit + 5 % + 0.5 s
     assert plan["metrics"]["planning_time_s"] <= 0.5 * 1.05 + 0.5

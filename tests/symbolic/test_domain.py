@@ -42,8 +42,8 @@ def test_types(domain):
 @pytest.mark.parametrize("action, parameters", [
     ("walk", "?q1 - conf ?q2 - conf ?t - path"),
     ("grasp", "?o - movable ?p - pose ?g - grasp ?q - conf ?tr - traj"),
-    ("displace", "?o - movable ?p1 - pose ?p2 - pose ?g - grasp ?q1 - conf ?q2 - conf "
-                 "?t - path ?tr - traj"),
+    ("displace", ("?o - movable ?p1 - pose ?p2 - pose ?g - grasp ?q1 - conf ?q2 - conf "
+                 "?t - path ?tr - traj")),
     ("release", "?o - movable ?p - pose ?g - grasp ?q - conf ?tr - traj"),
 ])
 def test_action_signatures(domain, action, parameters):

@@ -7,6 +7,7 @@ as initial facts, so these run in milliseconds and pin down the planner's logic.
 from __future__ import annotations
 
 import itertools
+from typing import ClassVar
 
 import pytest
 from symbolic_problems import corridor, non_monotone, one_chair, two_routes
@@ -226,8 +227,8 @@ class Graph:
     """A toy task over the search protocol: states are node names, actions edge tuples."""
 
     initial_state = "a"
-    edges = {"a": [("b", (1.0, 5.0)), ("c", (1.0, 1.0))], "b": [("d", (0.0, 0.0))],
-             "c": [("d", (0.0, 1.0))], "d": []}
+    edges: ClassVar[dict] = {"a": [("b", (1.0, 5.0)), ("c", (1.0, 1.0))], "b": [("d", (0.0, 0.0))],
+                             "c": [("d", (0.0, 1.0))], "d": []}
 
     def goal_reached(self, state):
         return state == "d"

@@ -17,7 +17,9 @@ import pytest
 import yaml
 
 from envmanip_tamp.cli import main as envmanip
-from envmanip_tamp.samplers.cspace_grid import GridSpec, build_grid
+from envmanip_tamp.inputs import load_inputs
+from envmanip_tamp.samplers.cspace_grid import build_grid
+from envmanip_tamp.samplers.floor_raster import GridSpec
 from envmanip_tamp.world.generate_checks import (
     check_scene,
     door_check,
@@ -28,7 +30,6 @@ from envmanip_tamp.world.generate_checks import (
 from envmanip_tamp.world.generate_parts import load_models, scene_yaml
 from envmanip_tamp.world.generate_rooms import RoomsParams, draw_rooms
 from envmanip_tamp.world.generate_walls import WallsParams, describe_walls, draw_walls
-from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Pose2D
 from tests.conftest import BUILTIN_TYPES, DOMAIN, REPO
 

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 import yaml
 
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.world.footprint import Footprint, separation
 from envmanip_tamp.world.generate import FAMILIES, command_line, family
 from envmanip_tamp.world.generate_parts import MASS_RANGES, GenerationError, ParameterError, load_models
 from envmanip_tamp.world.generate_rooms import RoomsParams, draw_rooms, grid_shape, route
-from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Box, Pose2D
 from envmanip_tamp.world.yamlio import NAME_PATTERN
 from tests.conftest import BUILTIN_TYPES, DOMAIN

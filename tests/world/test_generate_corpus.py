@@ -54,6 +54,7 @@ def test_a_bad_plan_is_refused_with_what_is_wrong(bad, words):
         corpus_plan(*bad, seed=0)
 
 
+@pytest.mark.slow  # subprocess runs: in .ci/run's second step
 def test_the_tool_writes_the_scenes_and_the_index_it_says(tools, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     argv = ["--count", "2", "--objects", "6-8", "--seed", "3", "--no-grasp-check", "-o", "corpus"]

@@ -10,6 +10,7 @@ import itertools
 import numpy as np
 import pytest
 
+from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.world.footprint import Footprint, separation
 from envmanip_tamp.world.generate_parts import (
     MASS_RANGES,
@@ -19,7 +20,6 @@ from envmanip_tamp.world.generate_parts import (
     scene_yaml,
 )
 from envmanip_tamp.world.generate_walls import WallsParams, draw_walls, floor_size, keep_clear
-from envmanip_tamp.world.inputs import load_inputs
 from envmanip_tamp.world.shapes import Box, Pose2D
 from envmanip_tamp.world.yamlio import NAME_PATTERN
 from tests.conftest import BUILTIN_TYPES, DOMAIN

@@ -144,5 +144,5 @@ def place_labels(ax: Axes, layout: LabelLayout, view: Box2, *, fontsize: float) 
             linespacing=1.1,
             color=label.text_colour,
             zorder=LABEL_ZORDER,
-            bbox=dict(boxstyle=f"round,pad={PAD}", fc="white", ec=label.edge, lw=0.5, alpha=0.88),
+            bbox={"boxstyle": f"round,pad={PAD}", "fc": "white", "ec": label.edge, "lw": 0.5, "alpha": 0.88},
         )

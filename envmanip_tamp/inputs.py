@@ -8,6 +8,8 @@ from pathlib import Path
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.resources import geometry_roots
 from envmanip_tamp.samplers.registry import check_domain_samplers
+from envmanip_tamp.strategies.action_steps import check_domain_actions
+from envmanip_tamp.strategies.domain_terms import check_domain_terms
 from envmanip_tamp.symbolic import Domain, parse_domain
 from envmanip_tamp.world.scene import Scene, load_scene
 
@@ -35,8 +37,9 @@ def movable_types(domain: Domain) -> list[str]:
 
 
 def load_inputs(domain_path: Path, scene_path: Path) -> Inputs:
-    """Parse the domain (and check that its samplers are implemented), then load the
-    scene against its types.
+    """Parse the domain (and check that its samplers are registered, its actions have plan
+    steps and the facts it asks for are ones a scene states), then load the scene against
+    its types.
 
     Raises:
         InputError: every problem of the domain, or of the scene.
@@ -47,6 +50,8 @@ def load_inputs(domain_path: Path, scene_path: Path) -> Inputs:
         raise InputError.at(domain_path, "file not found", expected="a PDDL domain file")
     domain = parse_domain(domain_path)
     check_domain_samplers(domain)
+    check_domain_actions(domain)
+    check_domain_terms(domain)
     roots = geometry_roots(domain_path)
     scene = load_scene(
         scene_path,

@@ -1,171 +1,43 @@
-"""The plan file (contract section 3): writing it byte-stably and reading it back validated.
-
-Writing is deterministic: keys in the contract's order, every float rounded to
-`DECIMALS` decimals and printed by Python's shortest round-trip ``repr`` (``-0.0``
-printed as ``0.0``), two-space indentation with lists of numbers kept on one line.
-So the same plan gives the same bytes, apart from the timing in ``metrics``.
+"""Reading the plan file (`docs/contract.md` section 3) back, validated.
 
 Reading checks the structure the contract promises (format, status, fields of every
 step, waypoints ``[x, y, theta]`` of finite numbers, joint vectors as long as
 ``joint_names``, ``displaced`` agreeing with the displace steps, object paths running
 from ``from`` to ``to``) and reports every problem as ``FILE[:LINE]: field: what
 (expected ...)``. Whether the plan is *feasible* in a scene (collisions, balance,
-continuity of the base path, the goal reached) is the validator's business.
+continuity of the base path, the goal reached) is the validator's business
+(`envmanip_tamp.validation`). The file is written by `envmanip_tamp.plan.writer`.
 """
 
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from envmanip_tamp.atomic import write_atomic
-from envmanip_tamp.errors import InputError, Problem
+from envmanip_tamp.errors import InputError, InputProblem
 from envmanip_tamp.plan.model import (
     PLAN_FORMAT,
+    PLAN_KEYS,
     STATUSES,
+    WALK_BOUND_KEYS,
     DisplaceStep,
     GraspStep,
     Metrics,
     Plan,
+    PushStep,
     ReleaseStep,
     Step,
     WalkStep,
+    displaced_objects,
 )
 from envmanip_tamp.world.shapes import wrap_angle
-from envmanip_tamp.world.yamlio import NAME_PATTERN, FieldReader, describe
+from envmanip_tamp.world.yamlio import NAME_PATTERN, FieldReader, describe, is_finite_number
 
-DECIMALS = 6
-"""Floats are written rounded to this many decimals (1 um, 1 urad)."""
 ENDPOINT_TOLERANCE = 1e-6
 """How far (m, rad) an ``object_path`` may start from ``from`` or end from ``to``."""
 WAYPOINT = "[x, y, theta] of 3 finite numbers"
-PLAN_KEYS = (
-    "format",
-    "status",
-    "reason",
-    "scene",
-    "domain",
-    "strategy",
-    "cost",
-    "seed",
-    "displaced",
-    "metrics",
-    "joint_names",
-    "steps",
-)
-"""The plan file's keys, in the order they are written."""
-WALK_BOUND_KEYS = ("walk_bound", "walk_efficiency", "walk_efficiency_max")
-"""Optional keys of ``metrics`` (`envmanip_tamp.plan.walk_bound`), written together when
-recorded, each a number or null; plans written before them load without them."""
-
-# --- writing --------------------------------------------------------------------
-
-
-def _number(value: float) -> float:
-    rounded = round(float(value), DECIMALS)
-    return 0.0 if rounded == 0.0 else rounded
-
-
-def _points(points: tuple[tuple[float, ...], ...]) -> list[list[float]]:
-    return [[_number(v) for v in p] for p in points]
-
-
-def _step_to_dict(step: Step) -> dict[str, Any]:
-    out: dict[str, Any] = {"action": step.action, "pddl": step.pddl}
-    if isinstance(step, WalkStep):
-        out["path"] = _points(step.path)
-    elif isinstance(step, GraspStep):
-        out["object"] = step.object
-        out["stance"] = [_number(v) for v in step.stance]
-        out["trajectory"] = _points(step.trajectory)
-    elif isinstance(step, DisplaceStep):
-        out["object"] = step.object
-        out["from"] = [_number(v) for v in step.from_pose]
-        out["to"] = [_number(v) for v in step.to_pose]
-        out["path"] = _points(step.path)
-        out["object_path"] = _points(step.object_path)
-        out["trajectory"] = _points(step.trajectory)
-    elif isinstance(step, ReleaseStep):
-        out["object"] = step.object
-        out["trajectory"] = _points(step.trajectory)
-    else:  # pragma: no cover - Plan only holds the step types above
-        raise TypeError(f"not a plan step: {type(step).__name__}")
-    return out
-
-
-def _optional_number(value: float | None) -> float | None:
-    return None if value is None else _number(value)
-
-
-def plan_to_dict(plan: Plan) -> dict[str, Any]:
-    """The plan as JSON-ready values, keys in the contract's order, floats rounded.
-
-    A plan that is not solved has no ``steps`` key.
-    """
-    m = plan.metrics
-    out: dict[str, Any] = {
-        "format": plan.format,
-        "status": plan.status,
-        "reason": plan.reason,
-        "scene": plan.scene,
-        "domain": plan.domain,
-        "strategy": plan.strategy,
-        "cost": plan.cost,
-        "seed": plan.seed,
-        "displaced": list(plan.displaced),
-        "metrics": {
-            "cost": _optional_number(m.cost),
-            "walk_distance": _optional_number(m.walk_distance),
-            "workload": _optional_number(m.workload),
-            "planning_time_s": _number(m.planning_time_s),
-            "sampler_calls": dict(m.sampler_calls),
-        },
-        "joint_names": list(plan.joint_names),
-    }
-    if m.sampler_successes:  # absent when not recorded, so older plans write back unchanged
-        out["metrics"]["sampler_successes"] = dict(m.sampler_successes)
-    if any(getattr(m, key) is not None for key in WALK_BOUND_KEYS):  # likewise
-        out["metrics"].update({key: _optional_number(getattr(m, key)) for key in WALK_BOUND_KEYS})
-    if plan.solved:
-        out["steps"] = [_step_to_dict(s) for s in plan.steps]
-    return out
-
-
-def _is_scalar(value: Any) -> bool:
-    return value is None or isinstance(value, (str, int, float, bool))
-
-
-def _emit(value: Any, depth: int) -> str:
-    pad = "  " * (depth + 1)
-    end = "  " * depth
-    if isinstance(value, dict):
-        if not value:
-            return "{}"
-        items = [f"{pad}{json.dumps(str(k))}: {_emit(v, depth + 1)}" for k, v in value.items()]
-        return "{\n" + ",\n".join(items) + "\n" + end + "}"
-    if isinstance(value, list):
-        if all(_is_scalar(v) for v in value):
-            return "[" + ", ".join(_emit(v, depth + 1) for v in value) + "]"
-        return "[\n" + ",\n".join(pad + _emit(v, depth + 1) for v in value) + "\n" + end + "]"
-    if isinstance(value, float):
-        return repr(value)
-    return json.dumps(value, allow_nan=False)
-
-
-def plan_to_json(plan: Plan) -> str:
-    """The plan file's text (ends with a newline); the same plan gives the same text."""
-    return _emit(plan_to_dict(plan), 0) + "\n"
-
-
-def write_plan(plan: Plan, path: Path | str) -> None:
-    """Write the plan file atomically (a reader never sees half a plan)."""
-    write_atomic(Path(path), plan_to_json(plan))
-
-
-# --- reading --------------------------------------------------------------------
 
 
 def _is_number(value: Any) -> bool:
@@ -186,8 +58,8 @@ def _numbers(
         if not _is_number(v):
             r.add(key, f"not a number: {describe(v)}", expected)
             return None
-        if not math.isfinite(float(v)):
-            r.add(key, f"non-finite number {v}", expected)
+        if not is_finite_number(v):
+            r.add(key, f"non-finite number {describe(v)}", expected)
             return None
     return tuple(float(v) for v in value)
 
@@ -236,10 +108,14 @@ def _trajectory(r: FieldReader, key: str, n_joints: int | None) -> tuple[tuple[f
     if items is None:
         return None
     out = []
+    length = n_joints  # without joint names, every vector as long as the first
     for j, item in enumerate(items):
-        q = _numbers(r, f"{key}[{j}]", item, n_joints, vector)
+        q = _numbers(r, f"{key}[{j}]", item, length,
+                     vector if length is None or n_joints is not None
+                     else f"a joint vector of {length} finite numbers, as long as the first")
         if q is None:
             return None
+        length = len(q)
         out.append(q)
     return tuple(out)
 
@@ -314,11 +190,26 @@ def _read_release(r: FieldReader, n_joints: int | None) -> Step | None:
     return ReleaseStep(pddl, obj, trajectory)  # type: ignore[arg-type]
 
 
+def _read_push(r: FieldReader, n_joints: int | None) -> Step | None:
+    r.check_keys((), ["action", "pddl", "object", "from", "to", "path", "object_path"])
+    pddl, obj = _label(r, "pddl"), _name(r, "object")
+    start, end = _waypoint(r, "from"), _waypoint(r, "to")
+    path, object_path = _path(r, "path"), _path(r, "object_path")
+    for index, pose, key in ((0, start, "from"), (-1, end, "to")):
+        if object_path is not None and pose is not None and not _close(object_path[index], pose):
+            r.add("object_path", f"{'begins' if index == 0 else 'ends'} at {list(object_path[index])}, "
+                  f"not at '{key}' {list(pose)}", "an object path from 'from' to 'to'")
+    if None in (pddl, obj, start, end, path, object_path):
+        return None
+    return PushStep(pddl, obj, start, end, path, object_path)  # type: ignore[arg-type]
+
+
 _STEP_READERS: Mapping[str, Callable[[FieldReader, int | None], Step | None]] = {
     WalkStep.action: _read_walk,
     GraspStep.action: _read_grasp,
     DisplaceStep.action: _read_displace,
     ReleaseStep.action: _read_release,
+    PushStep.action: _read_push,
 }
 
 
@@ -449,14 +340,75 @@ def _parse_json(text: str, source: str) -> Any:
             line=exc.lineno,
             expected="a JSON plan file",
         ) from None
+    except RecursionError:
+        raise InputError.at(source, "JSON nested too deeply to read", expected="a JSON plan file") from None
     if duplicates:
         raise InputError(
             [
-                Problem(source, f"duplicate key '{k}'", expected="each key once per object")
+                InputProblem(source, f"duplicate key '{k}'", expected="each key once per object")
                 for k in sorted(set(duplicates))
             ]
         )
     return data
+
+
+def _check_format(reader: FieldReader) -> None:
+    """The ``format`` field; a file of another format is rejected before its other fields
+    (they would only add noise)."""
+    fmt = reader.string("format")
+    if fmt is not None and fmt != PLAN_FORMAT:
+        reader.add("format", f"unknown format '{fmt}'", PLAN_FORMAT)
+    if fmt != PLAN_FORMAT:
+        reader.raise_if_problems()
+
+
+def _read_reason(reader: FieldReader, status: str | None) -> Any:
+    """The ``reason`` field: null for a solved plan, else a non-empty string."""
+    reason = reader.data.get("reason")
+    if "reason" not in reader.data:
+        reader.add(None, "missing field 'reason'", "null, or a string saying why there is no plan")
+    elif status == "solved" and reason is not None:
+        reader.add("reason", f"a solved plan has no reason, found {describe(reason)}", "null")
+    elif status in STATUSES and status != "solved" and (not isinstance(reason, str) or not reason.strip()):
+        reader.add(
+            "reason",
+            f"a {status} plan needs a reason, found {describe(reason)}",
+            "a non-empty string saying why there is no plan",
+        )
+    return reason
+
+
+def _read_seed(reader: FieldReader) -> Any:
+    """The ``seed`` field: an integer."""
+    seed = reader.data.get("seed")
+    if "seed" not in reader.data:
+        reader.add(None, "missing field 'seed'", "an integer")
+    elif isinstance(seed, bool) or not isinstance(seed, int):
+        reader.add("seed", f"not an integer: {describe(seed)}", "an integer")
+    return seed
+
+
+def _read_plan_steps(reader: FieldReader, status: str | None, n_joints: int | None,
+                     displaced: tuple[str, ...] | None) -> list[Step] | None:
+    """The steps of a solved plan (none for another status), and ``displaced`` checked
+    against them."""
+    solved = status == "solved"
+    steps: list[Step] | None = []
+    if solved:
+        steps = _read_steps(reader, n_joints)
+    elif status is not None and reader.data.get("steps"):
+        reader.add("steps", f"a {status} plan has no steps", "no 'steps' (or an empty list)")
+    if solved and steps is not None and displaced is not None:
+        moved = displaced_objects(steps)
+        if list(displaced) != moved:
+            reader.add(
+                "displaced",
+                f"{list(displaced)} differs from the objects of the displace steps {moved}",
+                "each displaced object once per displace or push step, in order",
+            )
+    elif status is not None and not solved and displaced:
+        reader.add("displaced", f"a {status} plan displaces nothing, found {list(displaced)}", "[]")
+    return steps
 
 
 def plan_from_json(text: str, source: str | Path = "<plan>") -> Plan:
@@ -470,55 +422,19 @@ def plan_from_json(text: str, source: str | Path = "<plan>") -> Plan:
     reader = FieldReader(Path(source), data)
     if reader.problems:
         reader.raise_if_problems()
-    fmt = reader.string("format")
-    if fmt is not None and fmt != PLAN_FORMAT:
-        reader.add("format", f"unknown format '{fmt}'", PLAN_FORMAT)
-    if fmt != PLAN_FORMAT:
-        reader.raise_if_problems()  # another format: the other fields would only add noise
+    _check_format(reader)
     reader.check_keys((), PLAN_KEYS)  # unknown keys; each accessor reports its missing field
     status = reader.string("status", choices=STATUSES)
     solved = status == "solved"
-    reason = reader.data.get("reason")
-    if "reason" not in reader.data:
-        reader.add(None, "missing field 'reason'", "null, or a string saying why there is no plan")
-    else:
-        if status == "solved" and reason is not None:
-            reader.add("reason", f"a solved plan has no reason, found {describe(reason)}", "null")
-        elif (
-            status in STATUSES and status != "solved" and (not isinstance(reason, str) or not reason.strip())
-        ):
-            reader.add(
-                "reason",
-                f"a {status} plan needs a reason, found {describe(reason)}",
-                "a non-empty string saying why there is no plan",
-            )
+    reason = _read_reason(reader, status)
     scene = _name(reader, "scene")
     domain, strategy, cost = _label(reader, "domain"), _label(reader, "strategy"), _label(reader, "cost")
-    seed = reader.data.get("seed")
-    if "seed" not in reader.data:
-        reader.add(None, "missing field 'seed'", "an integer")
-    elif isinstance(seed, bool) or not isinstance(seed, int):
-        reader.add("seed", f"not an integer: {describe(seed)}", "an integer")
+    seed = _read_seed(reader)
     displaced = _read_strings(reader, "displaced", names=True, unique=False)
     metrics = _read_metrics(reader, solved)
     joint_names = _read_strings(reader, "joint_names", names=False, unique=True)
     n_joints = len(joint_names) if joint_names is not None else None
-
-    steps: list[Step] | None = []
-    if solved:
-        steps = _read_steps(reader, n_joints)
-    elif status is not None and reader.data.get("steps"):
-        reader.add("steps", f"a {status} plan has no steps", "no 'steps' (or an empty list)")
-    if solved and steps is not None and displaced is not None:
-        moved = [s.object for s in steps if isinstance(s, DisplaceStep)]
-        if list(displaced) != moved:
-            reader.add(
-                "displaced",
-                f"{list(displaced)} differs from the objects of the displace steps {moved}",
-                "each displaced object once per displace step, in order",
-            )
-    elif status is not None and not solved and displaced:
-        reader.add("displaced", f"a {status} plan displaces nothing, found {list(displaced)}", "[]")
+    steps = _read_plan_steps(reader, status, n_joints, displaced)
     reader.raise_if_problems()
     try:
         return Plan(

@@ -1,0 +1,202 @@
+"""The motion steps the strategies share: walking to a stance, reaching, carrying, releasing.
+
+Each is one sampler call (or a short cascade of them) on the planning context, with the
+budgets below; `envmanip_tamp.strategies.refine` (the task graph's route refinement) and
+`envmanip_tamp.strategies.streams` (backtrack's samplers) both build on them.
+
+Time limit: every function here takes ``deadline``, a ``time.perf_counter()`` value (s) or
+None; every sampler call gets its budget capped there (`Budget.until`), and once it has
+passed the step fails with a ``BUDGET`` failure whose detail starts with `TIME_LIMIT`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from envmanip_tamp.samplers.base import TIME_LIMIT, Budget, Failure, Outcome, past
+from envmanip_tamp.samplers.carry_path import carrying_body, plan_carry_path
+from envmanip_tamp.samplers.displacement_location import (
+    CARRY_DETOUR,
+    CARRY_SLACK,
+)
+from envmanip_tamp.samplers.motion_phases import reach_motion, release_motion
+from envmanip_tamp.samplers.standing_location import Stance
+from envmanip_tamp.samplers.walking_path import (
+    GoalRegion,
+    WalkingPath,
+    check_path,
+    sample_walking_path,
+)
+from envmanip_tamp.samplers.walking_world import WalkingValidity
+from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
+from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequence
+from envmanip_tamp.strategies.context import PlanningContext, move_configuration
+from envmanip_tamp.world.se2 import Pose2D, compose, relative, wrap_angle
+
+# Every search below stops on a count (candidates, attempts, validity checks), which makes a
+# run reproducible whatever the machine's load; the times are only safety nets (and the
+# run's deadline, `Budget.until`, caps them all).
+STANCE_BUDGET = Budget(attempts=10, time_s=30.0)
+"""One standing location search without a reach confirmation (as other strategies search)."""
+STRAIGHT_STANCE_BUDGET = Budget(attempts=24, time_s=30.0)
+"""Stances IK-confirmed per search when each is also confirmed by a straight reach: one of
+the first few grasps tried often fails alike, and grasps take turns (a round of an object's
+symmetric grasps is 8)."""
+WALK_BUDGET = Budget(attempts=8, time_s=30.0)
+DISPLACEMENT_BUDGET = Budget(attempts=200, time_s=60.0)
+MOTION_BUDGET = Budget(attempts=3, time_s=30.0)
+STRAIGHT_MOTION_BUDGET = MOTION_BUDGET.with_attempts(0)
+"""The first tier of reaching: the straight joint motion only, no planning round."""
+MOTION_SETTINGS = replace(MotionSettings(), max_checks=3000)
+"""Whole-body motions: RRT-Connect stops after 3000 posture checks."""
+PRE_GRASP_DISTANCES = (0.08, 0.04, 0.0)
+"""Pre-grasp back-offs (m) tried in turn: a hand close to the body may not back off far
+(0: the whole-body motion goes to the grasp posture directly)."""
+HEADING_SLACK = math.radians(15.0)
+"""Stance headings this close to the walking direction count alike; the squarest stance among
+them is tried first (reaching straight ahead sweeps the arms least)."""
+STANCE_TRIES = 5
+"""Standing locations tried per object when walking there or reaching from there fails."""
+ARRIVAL = 0.02
+"""How close (m) a walk's planned end must come to a stance before the last straight step."""
+
+
+def out_of_time(what: str) -> Outcome:
+    return Outcome.fail(Failure.BUDGET, f"{TIME_LIMIT} {what}")
+
+
+def fmt_pose(pose: Pose2D) -> str:
+    return f"[{pose.x:.3f} {pose.y:.3f} {pose.yaw:.3f}]"
+
+
+def walk_to(ctx: PlanningContext, start: Pose2D, goal: Pose2D | GoalRegion, *, exact: Pose2D | None = None,
+          ignore: Sequence[str] = (), deadline: float | None = None) -> Outcome[WalkingPath]:
+    """A walking path; with ``exact``, ending exactly there (a last straight step).
+    ``deadline``: the run's (``time.perf_counter()``), or None."""
+    if past(deadline):
+        return out_of_time("before a walk")
+    region = goal if isinstance(goal, GoalRegion) else GoalRegion.around(goal, ARRIVAL, 0.05)
+    out = ctx.stats.call("walking-path", sample_walking_path, ctx.walking, start, region, rng=ctx.rng,
+                         ignore=tuple(ignore), cache=ctx.cache, budget=WALK_BUDGET.until(deadline),
+                         planner=ctx.walk_planner)
+    if not out.ok or exact is None:
+        return out
+    waypoints = np.vstack([out.value.as_array(), [exact.as_tuple()]])
+    path = WalkingPath.from_array(waypoints)
+    bad = check_path(path, lambda x, y, t: not ctx.collision.footprint_collides(Pose2D(x, y, t), ignore=ignore))
+    if bad is not None:
+        return Outcome.fail(Failure.COLLISION, "the last step onto the stance collides")
+    return Outcome.success(path)
+
+
+def heading_towards(path: WalkingPath, near: Pose2D) -> float:
+    """The walking direction of ``path`` where it passes closest to ``near`` (rad)."""
+    a = path.as_array()
+    if len(a) < 2:
+        return math.atan2(near.y - a[0, 1], near.x - a[0, 0])
+    k = int(np.argmin(np.hypot(a[:, 0] - near.x, a[:, 1] - near.y)))
+    k = min(max(k, 1), len(a) - 1)
+    return math.atan2(a[k, 1] - a[k - 1, 1], a[k, 0] - a[k - 1, 0])
+
+
+def reach_at(ctx: PlanningContext, name: str, s: Stance, budget: Budget,
+           deadline: float | None) -> Outcome[tuple[PostureSequence, float]]:
+    """The reach motion at stance ``s`` and its pre-grasp back-off (m), each back-off of
+    `PRE_GRASP_DISTANCES` in turn."""
+    reach: Outcome = out_of_time(f"before reaching for {name}")
+    for back_off in PRE_GRASP_DISTANCES:
+        if past(deadline):
+            return out_of_time(f"while reaching for {name}")
+        reach = ctx.stats.call(
+            "whole-body-reach", reach_motion, ctx.robot, s.pose, s.posture, s.targets,
+            valid=lambda q: not ctx.posture_collisions(q, name), rng=ctx.rng,
+            budget=budget.until(deadline), pre_grasp_distance=back_off, settings=MOTION_SETTINGS)
+        if reach.ok:
+            return Outcome.success((reach.value, back_off))
+    return reach
+
+
+def starting_with(back_off: float) -> tuple[float, ...]:
+    """`PRE_GRASP_DISTANCES`, the one the reach used first: the hands let go as they took hold."""
+    return (back_off, *(d for d in PRE_GRASP_DISTANCES if d != back_off))
+
+
+def release_at(ctx: PlanningContext, name: str, grasp_q: np.ndarray, stance: Pose2D,
+                targets: Sequence[HandWorldTarget], source: Pose2D, at: Pose2D,
+                deadline: float | None, back_offs: Sequence[float] = PRE_GRASP_DISTANCES) -> PostureSequence | None:
+    """The release motion of the robot that grasped ``name`` (standing at ``source``) from
+    ``stance`` with ``grasp_q``, carried it rigidly and stands at ``at``; None if it
+    collides there or no release motion is found."""
+    held = move_configuration(grasp_q, stance, at)
+    if ctx.posture_collisions(held, name):
+        return None
+    placed = compose_pose(source, stance, at)
+    moved = moved_targets(targets, source, placed)
+    with ctx.collision.saved():
+        ctx.collision.set_object_pose(name, placed)
+        for back_off in back_offs:
+            if past(deadline):
+                return None
+            out = ctx.stats.call(
+                "whole-body-release", release_motion, ctx.robot, at, held, moved,
+                valid=lambda q: not ctx.posture_collisions(q, name), rng=ctx.rng,
+                budget=MOTION_BUDGET.until(deadline), pre_grasp_distance=back_off, settings=MOTION_SETTINGS)
+            if out.ok:
+                return out.value
+    return None
+
+
+def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, a: Pose2D,
+                b: Pose2D, *, deadline: float | None = None) -> list[Pose2D] | None:
+    """A base path from ``a`` to ``b`` along which the robot holding ``name`` (which stood
+    at ``source`` when grasped from ``stance``) and the object both stay clear
+    (`envmanip_tamp.samplers.carry_path.plan_carry_path`); None if none is found (or before
+    ``deadline``)."""
+    if past(deadline):
+        return None
+    ungrip = relative(stance, source)
+    robot_free = WalkingValidity(ctx.walking, (name,), cache=ctx.cache)  # the clearance field decides most
+
+    def valid(x: float, y: float, t: float) -> bool:
+        return (robot_free(x, y, t)
+                and not ctx.collision.object_footprint_collides(name, compose(Pose2D(x, y, t), ungrip)))
+
+    # A carry longer than the displacement search accepts (CARRY_DETOUR x the straight one +
+    # CARRY_SLACK) strays at most half that length from the straight segment: plan in that box.
+    reach = (CARRY_DETOUR * a.distance_to(b) + CARRY_SLACK) / 2.0
+    (lo_x, lo_y), (hi_x, hi_y) = ctx.scene.bounds
+    box = ((max(lo_x, min(a.x, b.x) - reach), max(lo_y, min(a.y, b.y) - reach)),
+           (min(hi_x, max(a.x, b.x) + reach), min(hi_y, max(a.y, b.y) + reach)))
+    body = carrying_body(ctx.scene.robot.footprint, ctx.scene.movable_named(name).type.shape, ungrip)
+    return plan_carry_path(ctx.walking.obstacle_footprints(ignore=(name,)), ctx.scene.bounds, body, a, b, box,
+                           valid, deadline=deadline)
+
+
+def near(a: Pose2D, b: Pose2D) -> bool:
+    """Two stances so alike that one failing says the other will."""
+    return a.distance_to(b) < 0.08 and abs(wrap_angle(a.yaw - b.yaw)) < 0.2
+
+
+def compose_pose(source: Pose2D, stance: Pose2D, release: Pose2D) -> Pose2D:
+    """Where an object standing at ``source``, held from ``stance``, stands when the robot
+    holding it stands at ``release``."""
+    return compose(release, relative(stance, source))
+
+
+def moved_targets(targets, source: Pose2D, target: Pose2D):
+    """Hand targets on an object moved rigidly from ``source`` to ``target``."""
+    dyaw = target.yaw - source.yaw
+    c, s = math.cos(dyaw), math.sin(dyaw)
+    out = []
+    for t in targets:
+        dx, dy = t.position[0] - source.x, t.position[1] - source.y
+        position = (target.x + c * dx - s * dy, target.y + s * dx + c * dy, t.position[2])
+        approach = None if t.approach is None else (c * t.approach[0] - s * t.approach[1],
+                                                    s * t.approach[0] + c * t.approach[1], t.approach[2])
+        out.append(HandWorldTarget(t.hand, position, approach))
+    return tuple(out)
+

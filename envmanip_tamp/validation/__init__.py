@@ -1,0 +1,80 @@
+"""Plan validation (`docs/contract.md` section 3): replay a plan in the scene and check every invariant.
+
+:func:`validate_plan` replays the steps in order, moving the objects as the plan moves them
+(they start where the scene puts them), and returns the first :class:`Violation` found, or
+None for a valid plan. It is the one definition of a correct plan: ``envmanip validate`` and
+every planner call it before reporting ``solved``.
+
+What is checked, per step, in this order (the ``check`` names of a violation in brackets):
+
+- the plan: status ``solved`` with at least one step [``status``]; ``joint_names`` equal to
+  the robot's joint names, the layout of every trajectory vector [``joint_names``].
+- where the robot is: the first step's base path begins at the scene's start, each later
+  one where the previous ended (``START_TOLERANCE``) [``start``, ``continuity``]; a grasp's
+  ``stance`` is the robot's current pose; a release is made where the displace path ended.
+- what is held: a grasp takes an object of the scene with the hands free, a displace and
+  a release handle the object held, a walk is made with the hands free [``holding``].
+- walking: the straight interpolation of every base path, densified so that no point of the
+  robot within its half diagonal (0.36 m for HRP-2) of its centre moves more than ``CHECK_STEP`` (heading the short way),
+  keeps the walking footprint off fixed geometry, off the movables where they stand at that
+  time and inside the bounds [``base_collision``]. During a displace step the object moved
+  is left out of this check.
+- displacing: ``from`` is the object's current pose [``from_pose``]; ``object_path`` runs
+  from ``from`` to ``to`` [``object_path``]; the object's footprint, densified along it
+  likewise, touches no fixed geometry and no other movable [``object_collision``]; the
+  object stays rigidly with the robot: the base and object paths have the same number of
+  waypoints and the object's pose relative to the base is the same at each of them within
+  ``HELD_TOLERANCE`` (m) and ``HELD_YAW_TOLERANCE`` (rad) [``held_rigid``]; ``to`` is within
+  the object's range of its scene pose [``range``].
+- pushing (a push step, hands free): the same ``from_pose``, ``object_path``, walking,
+  ``object_collision``, ``held_rigid`` and ``range`` checks as displacing; at the start the
+  robot's footprint clears the object, which stands ahead of it, within the footprint's
+  width [``push_contact``]; the robot walks straight ahead: its heading stays that of the
+  first waypoint within ``HELD_YAW_TOLERANCE`` and no segment strays sideways more than
+  ``HELD_TOLERANCE`` or goes backwards [``push_direction``].
+- trajectories (required non-empty for grasp, displace and release) [``trajectory``]: each
+  joint vector within the joint limits (``LIMIT_TOLERANCE``) [``joint_limit``]; standing at
+  the step's stance (grasp: ``stance``; displace: the first pose of its path, the
+  trajectory being held while walking; release: the last pose of the displace path) with
+  both soles where the nominal posture puts them (``FOOT_TOLERANCE``) [``feet``] and the
+  centre of mass at least ``MIN_MARGIN`` inside their support polygon [``balance``]; free of
+  collision with the environment (FCL, the handled object left out) [``collision``] and
+  of self collision (PyBullet) [``self_collision``].
+- grasping: at the end of the grasp trajectory every hand of some grasp of the object's
+  type is within ``GRASP_TOLERANCE`` of its grasp point [``grasp_point``].
+- the end: no object is still held [``holding``]; the last base pose reaches the goal
+  within its tolerances (heading only if the goal has one) [``goal``]; ``displaced`` lists
+  the displace steps' objects in order [``displaced``].
+
+A trajectory vector carries joints only: the validator puts the free-flyer base where the
+right sole lands on its stance pose, then checks the left sole (``feet``).
+
+Violations at a step carry its index (0-based) in ``plan.steps``; plan-level ones carry
+``None`` (``displaced`` is reported after the steps, ``goal`` at the last step). Units: m, rad.
+
+The package: `base` (the `Violation`, its `CHECKS`, the tolerances), `paths` (floor geometry:
+base and object paths, rigid holding, range, pushing), `balance` (whole-body trajectories:
+limits, feet, balance, collisions, grasp points) and `replay` (the replay of the steps and
+`validate_plan`).
+"""
+
+from envmanip_tamp.validation.base import (
+    CHECK_STEP,
+    CHECKS,
+    FOOT_TOLERANCE,
+    GRASP_TOLERANCE,
+    HELD_TOLERANCE,
+    HELD_YAW_TOLERANCE,
+    LIMIT_TOLERANCE,
+    MIN_MARGIN,
+    START_TOLERANCE,
+    START_YAW_TOLERANCE,
+    Violation,
+)
+from envmanip_tamp.validation.replay import validate_plan
+
+__all__ = [
+    "CHECKS", "CHECK_STEP", "FOOT_TOLERANCE", "GRASP_TOLERANCE", "HELD_TOLERANCE",
+    "HELD_YAW_TOLERANCE", "LIMIT_TOLERANCE", "MIN_MARGIN", "START_TOLERANCE",
+    "START_YAW_TOLERANCE", "Violation", "validate_plan",
+]

@@ -1,0 +1,154 @@
+"""Footsteps, the feet of a stance, and the step-limit test both the planner and the checker use.
+
+A footstep is a sole centre's floor pose ``(x, y, yaw)`` (m, m, rad) and the time (s from
+the walk's start) at which that foot lands. The limits of
+:class:`~envmanip_tamp.world.walking_params.StepLimits` are expressed in the support foot's
+sole frame; for the right foot as swing foot the lateral axis and the yaw are mirrored, so
+"outward" is always away from the body.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from envmanip_tamp.world.footprint import Footprint, separation
+from envmanip_tamp.world.shapes import Pose2D
+from envmanip_tamp.world.walking_params import WalkingParameters
+
+SIDES = ("left", "right")
+"""The feet; a footstep's ``side``."""
+
+Collides = Callable[[Footprint], bool]
+"""A collision test of a sole footprint against the scene: True if it collides."""
+
+LIMIT_TOLERANCE = 1e-9
+"""Slack (m, rad) when comparing a step with its limits."""
+
+
+@dataclass(frozen=True, slots=True)
+class Footstep:
+    """One foot landing: ``side`` (``left``/``right``), the sole centre's floor ``pose``, and
+    ``t``, the time (s from the walk's start) at which it lands."""
+
+    side: str
+    pose: Pose2D
+    t: float
+
+    def __post_init__(self) -> None:
+        if self.side not in SIDES:
+            raise ValueError(f"footstep side {self.side!r}; expected one of {', '.join(SIDES)}")
+
+
+@dataclass(frozen=True, slots=True)
+class Feet:
+    """Where both soles stand: the floor poses of the left and right sole centres."""
+
+    left: Pose2D
+    right: Pose2D
+
+    def of(self, side: str) -> Pose2D:
+        """The pose of the foot on ``side``."""
+        return self.left if side == "left" else self.right
+
+    def moved(self, side: str, pose: Pose2D) -> Feet:
+        """These feet with the foot on ``side`` moved to ``pose``."""
+        return Feet(pose, self.right) if side == "left" else Feet(self.left, pose)
+
+    def midpoint(self) -> tuple[float, float]:
+        """Midpoint of the two sole centres (m)."""
+        return ((self.left.x + self.right.x) / 2.0, (self.left.y + self.right.y) / 2.0)
+
+
+def other(side: str) -> str:
+    """The other foot."""
+    return "right" if side == "left" else "left"
+
+
+def wrap(angle: float) -> float:
+    """``angle`` (rad) wrapped to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def sole_pose(base: Pose2D, side: str, params: WalkingParameters, lateral: float = 0.0) -> Pose2D:
+    """The stance pose of the ``side`` sole around base pose ``base``.
+
+    The sole centre is at (``sole_forward``, +-``foot_separation``/2) in the base frame;
+    ``lateral`` (m) moves it further out (positive) or in (negative).
+    """
+    offset = params.foot_separation / 2.0 + lateral
+    dy = offset if side == "left" else -offset
+    c, s = math.cos(base.yaw), math.sin(base.yaw)
+    return Pose2D(base.x + c * params.sole_forward - s * dy,
+                  base.y + s * params.sole_forward + c * dy, base.yaw)
+
+
+def stance_feet(base: Pose2D, params: WalkingParameters) -> Feet:
+    """Both feet of the stance at base pose ``base`` (m, m, rad)."""
+    return Feet(sole_pose(base, "left", params), sole_pose(base, "right", params))
+
+
+def sole_footprint(pose: Pose2D, params: WalkingParameters) -> Footprint:
+    """The floor footprint of a sole plate (``params.foot_size``) at ``pose``."""
+    return Footprint.rectangle(pose, params.foot_size[0], params.foot_size[1])
+
+
+def relative_step(support: Pose2D, swing: Pose2D, swing_side: str) -> tuple[float, float, float]:
+    """The swing pose in the support sole's frame, mirrored for a right swing foot.
+
+    Returns (forward, lateral, turn): forward along the support heading (m), lateral away
+    from the body (m, the full distance between the sole centres), turn away from the body
+    (rad).
+    """
+    c, s = math.cos(support.yaw), math.sin(support.yaw)
+    dx, dy = swing.x - support.x, swing.y - support.y
+    forward = c * dx + s * dy
+    lateral = -s * dx + c * dy
+    turn = wrap(swing.yaw - support.yaw)
+    if swing_side == "right":
+        lateral, turn = -lateral, -turn
+    return forward, lateral, turn
+
+
+def step_violation(support: Pose2D, swing: Pose2D, swing_side: str,
+                   params: WalkingParameters) -> str | None:
+    """Why the ``swing_side`` foot may not land at ``swing`` from ``support``, or ``None``.
+
+    Checks the step limits (forward, backward, outward, inward, turn out, turn in) and that
+    the two sole plates do not overlap (touching is allowed).
+    """
+    limits = params.limits
+    forward, lateral, turn = relative_step(support, swing, swing_side)
+    out = lateral - params.foot_separation
+    tol = LIMIT_TOLERANCE
+    if forward > limits.forward + tol:
+        return f"{forward:.3f} m forward (limit {limits.forward:g})"
+    if -forward > limits.backward + tol:
+        return f"{-forward:.3f} m backward (limit {limits.backward:g})"
+    if out > limits.outward + tol:
+        return f"{out:.3f} m outward (limit {limits.outward:g})"
+    if -out > limits.inward + tol:
+        return f"{-out:.3f} m inward (limit {limits.inward:g})"
+    if turn > limits.turn_out + tol:
+        return f"turned {turn:.3f} rad out (limit {limits.turn_out:g})"
+    if -turn > limits.turn_in + tol:
+        return f"turned {-turn:.3f} rad in (limit {limits.turn_in:g})"
+    if _plates_may_overlap(forward, lateral, turn, params) and separation(
+            sole_footprint(support, params), sole_footprint(swing, params)) < -1e-6:
+        return "the soles overlap"
+    return None
+
+
+def _plates_may_overlap(forward: float, lateral: float, turn: float,
+                        params: WalkingParameters) -> bool:
+    """False when two sole plates this far apart cannot overlap (a cheap pre-test)."""
+    length, width = params.foot_size
+    if abs(turn) < 1e-12:  # parallel plates: overlap only if both extents overlap
+        return abs(lateral) < width and abs(forward) < length
+    return math.hypot(forward, lateral) < math.hypot(length, width)
+
+
+def same_pose(a: Pose2D, b: Pose2D, tol: float = 1e-6) -> bool:
+    """Whether two floor poses agree within ``tol`` (m and rad)."""
+    return abs(a.x - b.x) <= tol and abs(a.y - b.y) <= tol and abs(wrap(a.yaw - b.yaw)) <= tol
