@@ -238,14 +238,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from envmanip_tamp.bench.runs import load_scenes, names_from_option, prepare_reachable_areas, run_matrix
     from envmanip_tamp.bench.summary import Ordering, TimeLimitSummary
     from envmanip_tamp.bench.sweep import pending_runs, run_sweep
-    from envmanip_tamp.planner import COST_VALUES
     from envmanip_tamp.samplers.walking_path import walk_planners
     from envmanip_tamp.strategies.registry import STRATEGIES
+    from envmanip_tamp.symbolic.costs import COSTS
 
     strategies = names_from_option(args.strategies or ",".join(STRATEGIES), STRATEGIES, "--strategies",
                                    "strategy")
     walks = names_from_option(args.walk_planners, walk_planners(), "--walk-planners", "walk planner")
-    costs = names_from_option(args.costs, COST_VALUES, "--costs", "cost")
+    costs = names_from_option(args.costs, COSTS, "--costs", "cost")
     if args.seeds < 1:
         raise InputError.at("--seeds", f"not a number of seeds: {args.seeds}", expected="at least 1")
     if not args.time_limit > 0:
@@ -311,16 +311,16 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    from envmanip_tamp.planner import COST_VALUES
     from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
     from envmanip_tamp.strategies.registry import STRATEGIES
+    from envmanip_tamp.symbolic.costs import COSTS
 
     solve = sub.add_parser("solve", help="plan: which objects to displace, where, and how")
     solve.add_argument("domain", metavar="DOMAIN", help="PDDL domain file (domains/envmanip.pddl)")
     solve.add_argument("scene", metavar="SCENE", help="scene YAML file")
     solve.add_argument("--strategy", choices=list(STRATEGIES), default="task-graph",
                        help="search strategy (default: task-graph)")
-    solve.add_argument("--cost", choices=list(COST_VALUES), default="distance",
+    solve.add_argument("--cost", choices=list(COSTS), default="distance",
                        help="cost criterion (default: distance)")
     solve.add_argument("--walk-planner", choices=list(walk_planners()), default=LATTICE,
                        help="walking paths: the configuration lattice (default) or an OMPL planner")
@@ -362,7 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"comma-separated walking planners of {','.join(walk_planners())} "
                             f"(default: {LATTICE})")
     bench.add_argument("--costs", metavar="LIST", default="distance,workload",
-                       help=f"comma-separated cost criteria of {','.join(COST_VALUES)} "
+                       help=f"comma-separated cost criteria of {','.join(COSTS)} "
                             "(default: distance,workload)")
     bench.add_argument("--seeds", metavar="N", type=int, default=1, help="seeds 0..N-1 per run (default: 1)")
     bench.add_argument("--time-limit", metavar="S", type=float, default=60.0,

@@ -20,12 +20,10 @@ from envmanip_tamp.plan.walk_bound import walk_efficiency
 from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import strategy as strategy_named
-from envmanip_tamp.symbolic.costs import COSTS, cost_criterion
+from envmanip_tamp.symbolic.costs import cost_criterion
 
 log = logging.getLogger(__name__)
 
-COST_VALUES = COSTS
-"""The cost criteria by name (`envmanip_tamp.symbolic.costs.COSTS`)."""
 
 
 class InvalidPlanError(EnvmanipError):

@@ -75,7 +75,7 @@ def carrying_body(robot_footprint: tuple[float, float], shape: Shape, grip: Pose
 def segment_valid(valid: Validity, a: Sequence[float], b: Sequence[float], reach: float) -> bool:
     """Whether ``valid`` holds at every pose of the straight move ``a`` -> ``b`` densified for a
     body reaching ``reach`` (m) from its centre (no point moves more than the validator's step)."""
-    dense = densify(np.array([tuple(a), tuple(b)], dtype=float), radius_m=max(reach, 0.36))
+    dense = densify(np.array([tuple(a), tuple(b)], dtype=float), radius_m=reach)
     return all(valid(float(x), float(y), float(t)) for x, y, t in dense[1:])
 
 

@@ -35,7 +35,7 @@ from envmanip_tamp.samplers.walking_world import WalkingValidity
 from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
 from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequence
 from envmanip_tamp.strategies.context import PlanningContext, move_configuration
-from envmanip_tamp.world.se2 import Pose2D, compose, relative, wrap_angle
+from envmanip_tamp.world.se2 import Pose2D, body_radius, compose, relative, wrap_angle
 
 # Every search below stops on a count (candidates, attempts, validity checks), which makes a
 # run reproducible whatever the machine's load; the times are only safety nets (and the
@@ -87,7 +87,8 @@ def walk_to(ctx: PlanningContext, start: Pose2D, goal: Pose2D | GoalRegion, *, e
         return out
     waypoints = np.vstack([out.value.as_array(), [exact.as_tuple()]])
     path = WalkingPath.from_array(waypoints)
-    bad = check_path(path, lambda x, y, t: not ctx.collision.footprint_collides(Pose2D(x, y, t), ignore=ignore))
+    bad = check_path(path, lambda x, y, t: not ctx.collision.footprint_collides(Pose2D(x, y, t), ignore=ignore),
+                     radius_m=body_radius(ctx.scene.robot.footprint))
     if bad is not None:
         return Outcome.fail(Failure.COLLISION, "the last step onto the stance collides")
     return Outcome.success(path)

@@ -63,7 +63,7 @@ from envmanip_tamp.strategies.motion_steps import (
     starting_with,
     walk_to,
 )
-from envmanip_tamp.world.se2 import Pose2D
+from envmanip_tamp.world.se2 import Pose2D, body_radius
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,6 +129,7 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
             object_free=lambda p, n=name: not ctx.collision.object_footprint_collides(n, p),
             robot_free=lambda p, n=name: not ctx.collision.footprint_collides(p, ignore=(n,)),
             corridors=[corridor], budget=DISPLACEMENT_BUDGET.until(deadline), release_free=can_release,
+            robot_radius=body_radius(ctx.scene.robot.footprint),
             plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose: plan_carry(ctx, n, src, st, a, b,
                                                                                     deadline=deadline))
         if not displacement.ok:

@@ -48,6 +48,7 @@ from envmanip_tamp.strategies.motion_steps import (
 from envmanip_tamp.world.footprint import Footprint, overlaps
 from envmanip_tamp.world.object_types import GraspSpec
 from envmanip_tamp.world.scene import MovableObject
+from envmanip_tamp.world.se2 import body_radius
 from envmanip_tamp.world.shapes import Pose2D
 
 PLANNED_CARRIES = 10
@@ -319,6 +320,7 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
                                    and not any(p.distance_to(b) < 0.1 for b in before)),
             robot_free=lambda p: not ctx.collision.footprint_collides(p, ignore=(obj,)),
             corridors=corridors, budget=DISPLACEMENT_BUDGET.until(world.deadline), release_free=can_release,
+            robot_radius=body_radius(ctx.scene.robot.footprint),
             plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline),
             planned_carries=PLANNED_CARRIES * (1 + attempt))
     if not out.ok:
