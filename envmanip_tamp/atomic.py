@@ -4,18 +4,29 @@ Everything the package writes (plans, figures, reports) goes through here: the d
 written to a temporary file in the destination's folder (so the final rename stays on
 one file system), flushed to disk, then renamed over the destination with
 `os.replace`. On any failure the temporary file is removed and the destination is
-left as it was.
+left as it was. Only a process killed outright (SIGKILL, power loss) can leave its
+temporary file behind; `remove_stale_temporaries` clears such leftovers.
 """
 
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import secrets
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
 _TEMP_ATTEMPTS = 100
+STALE_AFTER_S = 600.0
+"""Age (s since last modified) past which a temporary file is taken for a dead writer's: a
+live write keeps its temporary file for as long as writing and fsyncing the data take."""
+
+
+def _temp_pattern(path: Path) -> str:
+    """The glob of `_temp_path`'s names for ``path``."""
+    return f".{glob.escape(path.name)}.*.tmp{glob.escape(path.suffix)}"
 
 
 def _temp_path(path: Path) -> Path:
@@ -34,6 +45,27 @@ def _temp_path(path: Path) -> Path:
         os.close(fd)
         return candidate
     raise FileExistsError(f"no free temporary name next to {path}")
+
+
+def remove_stale_temporaries(path: Path | str, older_than_s: float = STALE_AFTER_S) -> int:
+    """Remove the temporary files of writes of ``path`` that a killed process left behind:
+    those not modified for ``older_than_s`` seconds (younger ones may be another process's
+    write in progress). Returns how many were removed; a folder that cannot be listed or a
+    file that cannot be removed is passed over.
+    """
+    path = Path(path)
+    cutoff = time.time() - older_than_s
+    removed = 0
+    try:
+        leftovers = list(path.parent.glob(_temp_pattern(path)))
+    except OSError:
+        return 0
+    for temp in leftovers:
+        with contextlib.suppress(OSError):
+            if temp.stat().st_mtime < cutoff:
+                temp.unlink()
+                removed += 1
+    return removed
 
 
 def check_writable(folder: Path | str) -> None:

@@ -94,7 +94,6 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from envmanip_tamp.inputs import load_inputs
     from envmanip_tamp.plan.writer import write_plan
     from envmanip_tamp.planner import solve
-    from envmanip_tamp.render import render_top_down
 
     started = time.perf_counter()  # the time limit bounds the whole run, reading the inputs included
     plan_out = _output(args.output, "-o", ".json")
@@ -129,6 +128,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         _write_output(lambda: write_plan(plan, plan_out), plan_out, "-o")
         print(f"wrote {plan_out}")
     if picture is not None:
+        from envmanip_tamp.render import render_top_down  # matplotlib: only when drawing
+
         _write_output(lambda: render_top_down(inputs.scene, picture, plan=plan if plan.status == "solved" else None),
                       picture, "--render")
         print(f"wrote {picture}")
@@ -238,7 +239,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from envmanip_tamp.bench.runs import load_scenes, names_from_option, prepare_reachable_areas, run_matrix
     from envmanip_tamp.bench.summary import Ordering, TimeLimitSummary
     from envmanip_tamp.bench.sweep import pending_runs, run_sweep
-    from envmanip_tamp.samplers.walking_path import walk_planners
+    from envmanip_tamp.samplers.walk_planner_names import walk_planners
     from envmanip_tamp.strategies.registry import STRATEGIES
     from envmanip_tamp.symbolic.costs import COSTS
 
@@ -311,7 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
+    from envmanip_tamp.samplers.walk_planner_names import LATTICE, walk_planners
     from envmanip_tamp.strategies.registry import STRATEGIES
     from envmanip_tamp.symbolic.costs import COSTS
 

@@ -17,7 +17,7 @@ from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.inputs import Inputs
 from envmanip_tamp.plan.model import Metrics, Plan
 from envmanip_tamp.plan.walk_bound import walk_efficiency
-from envmanip_tamp.samplers.walking_path import LATTICE, walk_planners
+from envmanip_tamp.samplers.walk_planner_names import LATTICE, walk_planners
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import strategy as strategy_named
 from envmanip_tamp.symbolic.costs import cost_criterion

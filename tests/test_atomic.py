@@ -98,3 +98,15 @@ def test_atomic_output_when_the_writer_wrote_nothing_publishes_an_empty_file(tmp
 def test_temporary_names_do_not_collide(tmp_path):
     names = {atomic._temp_path(tmp_path / "x.json") for _ in range(20)}
     assert len(names) == 20
+
+
+def test_stale_temporaries_of_a_killed_writer_are_removed_and_live_ones_kept(tmp_path):
+    target = tmp_path / "map[1].npz"
+    stale = atomic._temp_path(target)  # as a writer killed outright leaves it
+    live = atomic._temp_path(target)  # another process's write in progress
+    other = atomic._temp_path(tmp_path / "other.npz")
+    for old in (stale, other):
+        os.utime(old, (0, 0))
+    assert atomic.remove_stale_temporaries(target) == 1
+    assert not stale.exists() and live.exists() and other.exists()
+    assert atomic.remove_stale_temporaries(tmp_path / "missing" / "x.npz") == 0

@@ -126,6 +126,8 @@ class FclCollisionWorld:
         self._frames: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # movable object frames, 3-D
         self._movables = frozenset(obj.name for obj in scene.movable)
         self._absent: set[str] = set()
+        self._carried = {obj.name: [fcl.CollisionObject(_shrunk_solid(p.shape, self.tolerance))
+                                    for p in obj.type.parts] for obj in scene.movable}
         walls = self._walls()
         for f in scene.fixed:
             self._flat[f.name] = self._register(f.name, _prism_geometry(f.shape), _floor_transform(f.pose))
@@ -462,6 +464,32 @@ class FclCollisionWorld:
             for part in self._solid[name]:
                 best = min(best, fcl.distance(obj, part, request, fcl.DistanceResult()))
         return best
+
+    def carried_collisions(self, name: str, rotation: np.ndarray, translation: np.ndarray, *,
+                           q: np.ndarray | None = None, ignore_links: Collection[str] = ()) -> list[str]:
+        """Sorted names of what the 3-D parts of movable ``name`` touch with its object frame at
+        ``rotation`` (3x3), ``translation`` (m): other objects' parts (absent ones left out)
+        and, with the robot at ``q``, its links as ``robot link <LINK>`` but ``ignore_links``
+        (the hands holding it). The object is not moved; the floor is no obstacle."""
+        self._movable(name)
+        probes, hits = self._carried[name], set()
+        for probe, (r, t) in zip(probes, self._parts[name]):
+            probe.setTransform(fcl.Transform(rotation @ r, rotation @ t + np.asarray(translation, dtype=float)))
+            hits |= self._hits(self._solid_manager, probe, {name}, first=False)
+        links = [] if q is None else zip(self._link_parts, self._robot_parts, *self._part_transforms(q))
+        for part, obj, r, t in links:
+            obj.setTransform(fcl.Transform(r, t))
+            if part.link not in ignore_links and any(
+                    fcl.collide(obj, probe, self._collide_request, fcl.CollisionResult()) for probe in probes):
+                hits.add(f"robot link {part.link}")
+        return sorted(hits)
+
+
+def _shrunk_solid(shape: Shape, shrink: float) -> fcl.CollisionGeometry:
+    """A movable part's FCL geometry, every surface moved ``shrink`` (m) inwards."""
+    if isinstance(shape, Box):
+        return fcl.Box(*(max(s - 2 * shrink, _MIN_SIZE) for s in shape.size))
+    return fcl.Cylinder(max(shape.radius - shrink, _MIN_SIZE), max(shape.height - 2 * shrink, _MIN_SIZE))
 
 
 def _homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envmanip_tamp.atomic import write_atomic
+from envmanip_tamp.atomic import remove_stale_temporaries, write_atomic
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.samplers.reach_build import build_reachable_area, mirror_configurations, mirror_joints
 from envmanip_tamp.samplers.reach_map import (
@@ -71,7 +71,9 @@ def save_reachable_area(area: ReachableArea, path: Path, *, mirror: Mirror | Non
     """Write ``area`` to ``path`` (.npz) atomically, creating the folder.
 
     The file is a function of the map alone (fixed member order and timestamps): the same
-    map gives the same bytes. Each hand's cells are packed bits; its postures are stored
+    map gives the same bytes; two processes writing the same map at once each replace the file
+    whole, so a reader sees none or all of it (and temporary files that a killed writer left
+    beside it are removed). Each hand's cells are packed bits; its postures are stored
     losslessly, column by column, as byte planes of the float32 bits' differences from the
     previous cell's. With ``mirror`` (the robot's :func:`mirror_joints`), a left hand whose
     map and postures are exactly the mirror image of the right one's is stored as such.
@@ -101,6 +103,7 @@ def save_reachable_area(area: ReachableArea, path: Path, *, mirror: Mirror | Non
                 members[f"postures_{hand}_planes"] = _encode_postures(table)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(path)
     write_atomic(path, _npz_bytes(members))
 
 

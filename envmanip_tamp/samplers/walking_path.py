@@ -44,9 +44,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envmanip_tamp.backends.ompl_planning import SE2_PLANNERS, plan_se2
+from envmanip_tamp.backends.ompl_planning import plan_se2
 from envmanip_tamp.samplers.base import Budget, Failure, Outcome, TimeLimitReached
 from envmanip_tamp.samplers.floor_raster import GridSpec
+from envmanip_tamp.samplers.walk_planner_names import LATTICE, walk_planners
 from envmanip_tamp.samplers.walking_cache import WalkingCache
 from envmanip_tamp.samplers.walking_lattice import (
     EXACT_EXPANSIONS,
@@ -78,6 +79,7 @@ from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
 __all__ = [
     "CHECK_STEP",
+    "LATTICE",
     "PROOF_END_RADIUS",
     "PROOF_HEADINGS",
     "PROOF_RESOLUTION",
@@ -95,6 +97,7 @@ __all__ = [
     "path_exists_proof",
     "pulled_taut",
     "sample_walking_path",
+    "walk_planners",
 ]
 
 log = logging.getLogger(__name__)
@@ -119,14 +122,6 @@ GOAL_CANDIDATES = 12
 
 
 # --- the sampler --------------------------------------------------------------------------
-
-LATTICE = "lattice"
-"""The walking planner on the configuration lattice (`envmanip_tamp.samplers.walking_lattice`)."""
-
-
-def walk_planners() -> tuple[str, ...]:
-    """The walking planners `sample_walking_path` knows: the lattice, then OMPL's SE(2) planners."""
-    return (LATTICE, *sorted(SE2_PLANNERS))
 
 
 @dataclass(frozen=True, slots=True)

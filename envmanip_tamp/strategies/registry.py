@@ -2,32 +2,40 @@
 
 ``task-graph`` is the paper's environment manipulation task graph (`task_graph`);
 ``backtrack`` the generic task-and-motion search over the domain's actions (`backtrack`).
+
+Each entry names its implementation as a ``module:function`` string, imported on first use
+(as `envmanip_tamp.samplers.registry` does for samplers): listing the strategies, for the
+command line's choices and help, loads none of the geometric backends.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import importlib
+from collections.abc import Callable, Mapping
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
-from envmanip_tamp.strategies.backtrack import solve_backtrack
-from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.task_graph import StrategyResult, solve_task_graph
+if TYPE_CHECKING:
+    from envmanip_tamp.strategies.task_graph import StrategyResult
 
-Strategy = Callable[..., StrategyResult]
+Strategy = Callable[..., "StrategyResult"]
 """``strategy(ctx, cost, *, deadline) -> StrategyResult``."""
 
-STRATEGIES: MappingProxyType[str, Strategy] = MappingProxyType({
-    "task-graph": solve_task_graph,
-    "backtrack": solve_backtrack,
+STRATEGIES: Mapping[str, str] = MappingProxyType({
+    "task-graph": "envmanip_tamp.strategies.task_graph:solve_task_graph",
+    "backtrack": "envmanip_tamp.strategies.backtrack:solve_backtrack",
 })
+"""Strategy name -> its implementation, ``module:function`` (`strategy` imports it)."""
 
 
 def strategy(name: str) -> Strategy:
-    """The strategy ``name``; an unknown name raises listing the known ones."""
+    """The strategy ``name``, imported now; an unknown name raises listing the known ones."""
     try:
-        return STRATEGIES[name]
+        target = STRATEGIES[name]
     except KeyError:
         raise KeyError(f"unknown strategy {name!r}; known: {', '.join(STRATEGIES)}") from None
+    module, function = target.split(":")
+    return getattr(importlib.import_module(module), function)
 
 
-__all__ = ["STRATEGIES", "PlanningContext", "StrategyResult", "strategy"]
+__all__ = ["STRATEGIES", "Strategy", "strategy"]

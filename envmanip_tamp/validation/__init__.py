@@ -20,8 +20,15 @@ What is checked, per step, in this order (the ``check`` names of a violation in 
   time and inside the bounds [``base_collision``]. During a displace step the object moved
   is left out of this check.
 - displacing: ``from`` is the object's current pose [``from_pose``]; ``object_path`` runs
-  from ``from`` to ``to`` [``object_path``]; the object's footprint, densified along it
-  likewise, touches no fixed geometry and no other movable [``object_collision``]; the
+  from ``from`` to ``to`` [``object_path``]; the step begins in the grasp's last posture
+  [``joint_jump_between_steps``]; after the walking check (above), the carried object in 3-D:
+  its collision parts, attached to a holding hand with the pose relative to it they had at the
+  end of the grasp, touch no fixed geometry, no other movable's parts and no link of the robot
+  but the holding hands and forearms (`carried.FOREARM_JOINTS`), for every trajectory vector
+  at the path's first pose and, the last vector held, at every pose of the base path densified
+  likewise (the floor is not an obstacle) [``carried_object_collision``]; the object's
+  footprint, densified along ``object_path``, touches no fixed geometry and no other movable
+  and stays inside the bounds [``object_collision``]; the
   object stays rigidly with the robot: the base and object paths have the same number of
   waypoints and the object's pose relative to the base is the same at each of them within
   ``HELD_TOLERANCE`` (m) and ``HELD_YAW_TOLERANCE`` (rad) [``held_rigid``]; ``to`` is within
@@ -32,14 +39,19 @@ What is checked, per step, in this order (the ``check`` names of a violation in 
   width [``push_contact``]; the robot walks straight ahead: its heading stays that of the
   first waypoint within ``HELD_YAW_TOLERANCE`` and no segment strays sideways more than
   ``HELD_TOLERANCE`` or goes backwards [``push_direction``].
-- trajectories (required non-empty for grasp, displace and release) [``trajectory``]: each
+- trajectories (required non-empty for grasp, displace and release) [``trajectory``]: the
+  first vector equals the last vector of the latest earlier step with a trajectory within
+  ``JOINT_JUMP_TOLERANCE`` (walk and push steps carry the posture over) [``joint_jump_between_steps``];
+  each
   joint vector within the joint limits (``LIMIT_TOLERANCE``) [``joint_limit``]; standing at
   the step's stance (grasp: ``stance``; displace: the first pose of its path, the
   trajectory being held while walking; release: the last pose of the displace path) with
   both soles where the nominal posture puts them (``FOOT_TOLERANCE``) [``feet``] and the
   centre of mass at least ``MIN_MARGIN`` inside their support polygon [``balance``]; free of
   collision with the environment (FCL, the handled object left out) [``collision``] and
-  of self collision (PyBullet) [``self_collision``].
+  of self collision (PyBullet) [``self_collision``]; then no joint moves more than
+  ``MAX_JOINT_STEP`` (0.1 rad, the planner's motion resolution, + ``JOINT_STEP_TOLERANCE``)
+  between consecutive vectors [``joint_continuity``].
 - grasping: at the end of the grasp trajectory every hand of some grasp of the object's
   type is within ``GRASP_TOLERANCE`` of its grasp point [``grasp_point``].
 - the end: no object is still held [``holding``]; the last base pose reaches the goal
@@ -54,7 +66,8 @@ Violations at a step carry its index (0-based) in ``plan.steps``; plan-level one
 
 The package: `base` (the `Violation`, its `CHECKS`, the tolerances), `paths` (floor geometry:
 base and object paths, rigid holding, range, pushing), `balance` (whole-body trajectories:
-limits, feet, balance, collisions, grasp points) and `replay` (the replay of the steps and
+limits, feet, balance, collisions, grasp points), `continuity` (joint continuity inside and
+across steps), `carried` (the carried object in 3-D) and `replay` (the replay of the steps and
 `validate_plan`).
 """
 
@@ -71,10 +84,12 @@ from envmanip_tamp.validation.base import (
     START_YAW_TOLERANCE,
     Violation,
 )
+from envmanip_tamp.validation.continuity import JOINT_JUMP_TOLERANCE, JOINT_STEP_TOLERANCE, MAX_JOINT_STEP
 from envmanip_tamp.validation.replay import validate_plan
 
 __all__ = [
     "CHECKS", "CHECK_STEP", "FOOT_TOLERANCE", "GRASP_TOLERANCE", "HELD_TOLERANCE",
-    "HELD_YAW_TOLERANCE", "LIMIT_TOLERANCE", "MIN_MARGIN", "START_TOLERANCE",
+    "HELD_YAW_TOLERANCE", "JOINT_JUMP_TOLERANCE", "JOINT_STEP_TOLERANCE", "LIMIT_TOLERANCE",
+    "MAX_JOINT_STEP", "MIN_MARGIN", "START_TOLERANCE",
     "START_YAW_TOLERANCE", "Violation", "validate_plan",
 ]

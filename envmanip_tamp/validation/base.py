@@ -40,7 +40,8 @@ CHECKS = (
     "status", "joint_names", "start", "continuity", "holding", "base_collision", "from_pose",
     "object_path", "object_collision", "held_rigid", "range", "trajectory", "joint_limit",
     "feet", "balance", "collision", "self_collision", "grasp_point", "goal", "displaced",
-    "push_contact", "push_direction",
+    "push_contact", "push_direction", "joint_continuity", "joint_jump_between_steps",
+    "carried_object_collision",
 )
 """The names a `Violation.check` takes (see `envmanip_tamp.validation`)."""
 

@@ -17,9 +17,10 @@ from envmanip_tamp.plan.model import (
     WalkStep,
     displaced_objects,
 )
-from envmanip_tamp.validation import paths
+from envmanip_tamp.validation import continuity, paths
 from envmanip_tamp.validation.balance import BodyChecks
 from envmanip_tamp.validation.base import Violation, as_pose, fmt, near
+from envmanip_tamp.validation.carried import Carry, carried_path, grasped
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.se2 import wrap_angle
 
@@ -35,6 +36,8 @@ class _Replay:
         self.poses = {obj.name: obj.pose.as_tuple() for obj in scene.movable}
         self.here: tuple[float, float, float] | None = None
         self.held: str | None = None
+        self.carry: Carry | None = None
+        self.posture: tuple[int, tuple[float, ...]] | None = None  # step index, last joint vector
 
     def close(self) -> None:
         self.body.close()
@@ -95,12 +98,33 @@ class _Replay:
         if step.object not in self.poses:
             return Violation(i, "holding", f"no movable object {step.object!r} in the scene")
         self.here = step.stance
-        found = paths.base_path(self.fcl, self.scene, i, step.base_path, ())
+        found = self._between(i, step)
         if found is None:
-            found = self.body.trajectory(i, step, step.stance, step.object)
+            found = paths.base_path(self.fcl, self.scene, i, step.base_path, ())
+        if found is None:
+            found = self._trajectory(i, step, step.stance, step.object)
         if found is None:
             found = self.body.grasp_point(i, step, self.poses[step.object])
+        if found is None:
+            self.carry = grasped(self.body, step, self.poses[step.object])
         self.held = step.object
+        return found
+
+    def _between(self, i: int, step: GraspStep | DisplaceStep | ReleaseStep) -> Violation | None:
+        """[``joint_jump_between_steps``] the step begins in the last posture before it."""
+        if not step.trajectory:
+            return None
+        return continuity.between_steps(i, step.trajectory[0], self.posture, self.robot.joint_names)
+
+    def _trajectory(self, i: int, step: GraspStep | DisplaceStep | ReleaseStep,
+                    stance: tuple[float, float, float], handled: str) -> Violation | None:
+        """The whole-body checks of the step's trajectory, then [``joint_continuity``]; the
+        step's last posture is the one the next trajectory must begin with."""
+        found = self.body.trajectory(i, step, stance, handled)
+        if found is None:
+            found = continuity.inside_step(i, step.trajectory, self.robot.joint_names)
+        if step.trajectory:
+            self.posture = (i, step.trajectory[-1])
         return found
 
     def _moved_from(self, i: int, step: DisplaceStep | PushStep) -> Violation | None:
@@ -124,17 +148,21 @@ class _Replay:
         found = self._moved_from(i, step)
         if found is not None:
             return found
-        found = paths.base_path(self.fcl, self.scene, i, step.path, (name,))
-        if found is None:
-            found = paths.object_path(self.fcl, self.scene, i, step)
-        if found is None:
-            found = paths.rigid(i, step)
-        if found is None:
-            found = paths.within_range(self.scene, i, step)
-        if found is None:
-            found = self.body.trajectory(i, step, step.path[0], name)
+        checks = (lambda: self._between(i, step),
+                  lambda: paths.base_path(self.fcl, self.scene, i, step.path, (name,)),
+                  lambda: self._carried(i, step),
+                  lambda: paths.object_path(self.fcl, self.scene, i, step),
+                  lambda: paths.rigid(i, step), lambda: paths.within_range(self.scene, i, step),
+                  lambda: self._trajectory(i, step, step.path[0], name))
+        found = next((v for v in (check() for check in checks) if v is not None), None)
         self._moved(step)
         return found
+
+    def _carried(self, i: int, step: DisplaceStep) -> Violation | None:
+        """[``carried_object_collision``] the object in the hands, in 3-D, along the step."""
+        if self.carry is None or self.carry.object != step.object:
+            return None
+        return carried_path(self.body, i, step, self.carry)
 
     def _push(self, i: int, step: PushStep) -> Violation | None:
         name = step.object
@@ -164,8 +192,9 @@ class _Replay:
         if self.held != step.object:
             what = f"holding {self.held}" if self.held else "with the hands free"
             return Violation(i, "holding", f"releases {step.object} {what}")
-        self.held = None
-        return self.body.trajectory(i, step, self.here, step.object)
+        self.held, self.carry = None, None
+        found = self._between(i, step)
+        return found if found is not None else self._trajectory(i, step, self.here, step.object)
 
     def _goal(self, last: int) -> Violation | None:
         goal = self.scene.goal

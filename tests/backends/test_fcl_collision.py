@@ -205,3 +205,36 @@ def test_footprint_clearance_is_unsigned_by_default(world, clutter_scene):
     chair = clutter_scene.movable_named("chair_1")
     assert world.footprint_clearance(chair.pose) == -1.0  # overlapping: no depth computed
     assert world.footprint_clearance(chair.pose, signed=True) < 0.0
+
+
+# --- a carried object in 3-D (`FclCollisionWorld.carried_collisions`) ----------------------------
+
+def _carried_world():
+    from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+    from tests.plan.conftest import fixture_scene
+
+    scene = fixture_scene("validate_doorway")
+    robot = PinocchioRobot(scene.robot)
+    return FclCollisionWorld(scene, robot), robot
+
+
+def test_a_carried_object_where_it_stands_touches_nothing():
+    world, _ = _carried_world()
+    assert world.carried_collisions("chair_1", np.eye(3), np.array([3.0, 2.0, 0.0])) == []
+
+
+def test_a_carried_object_in_a_wall_is_found_in_3d_only_above_its_parts():
+    world, _ = _carried_world()
+    assert world.carried_collisions("chair_1", np.eye(3), np.array([3.0, 0.9, 0.0])) == ["wall_south"]
+    # lifted above the 2 m wall, the parts clear it though the footprint would not
+    assert world.carried_collisions("chair_1", np.eye(3), np.array([3.0, 0.9, 2.1])) == []
+
+
+def test_a_carried_object_in_the_robot_names_its_links_but_the_ignored_ones():
+    world, robot = _carried_world()
+    q = robot.nominal_configuration((1.0, 2.0, 0.0))
+    hits = world.carried_collisions("chair_1", np.eye(3), np.array([1.0, 2.0, 0.0]), q=q)
+    assert "robot link RLEG_LINK2" in hits and all(h.startswith("robot link ") for h in hits)
+    links = {h.removeprefix("robot link ") for h in hits}
+    assert world.carried_collisions("chair_1", np.eye(3), np.array([1.0, 2.0, 0.0]), q=q,
+                                    ignore_links=links) == []

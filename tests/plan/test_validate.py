@@ -211,9 +211,8 @@ def empty_trajectory(plan, robot):
 
 
 def hand_off_the_grasp(plan, robot):
-    rows = [list(q) for q in plan.steps[GRASP].trajectory]
-    rows[-1] = list(plan.steps[GRASP].trajectory[0])      # still in the walking posture
-    return _step(plan, GRASP, trajectory=rows)
+    # The grasp stops in the walking posture (a one-vector trajectory: no joint jump inside it).
+    return _step(plan, GRASP, trajectory=plan.steps[GRASP].trajectory[:1])
 
 
 def goal_missed(plan, robot):
@@ -249,7 +248,7 @@ MUTATIONS = [
     (gap, LAST, "continuity"),
     (wrong_start, WALK, "start"),
     (through_the_wall, LAST, "base_collision"),
-    (object_on_the_wall, DISPLACE, "object_collision"),
+    (object_on_the_wall, DISPLACE, "carried_object_collision"),
     (object_dropped_on_the_corridor, LAST, "base_collision"),
     (object_not_held, DISPLACE, "held_rigid"),
     (object_path_not_at_to, DISPLACE, "object_path"),

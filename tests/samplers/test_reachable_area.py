@@ -6,7 +6,11 @@ drawing."""
 from __future__ import annotations
 
 import math
+import os
 import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -489,3 +493,66 @@ def test_build_tool_builds_then_finds_the_cache(tmp_path, capsys):
     assert "already cached" in capsys.readouterr().out
     assert tool["main"]([str(tmp_path / "missing.yaml"), "--cache-dir", str(tmp_path)]) == 2
     assert "error:" in capsys.readouterr().err
+
+
+# --- two first runs at once (issue 13, item 5) -----------------------------------------------
+
+_FIRST_RUN = """
+import sys, time
+from pathlib import Path
+from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+from envmanip_tamp.samplers.reach_map import ReachGrid
+from envmanip_tamp.samplers.reachable_area import load_or_build, save_reachable_area
+from envmanip_tamp.world.robot import load_robot_description
+
+geometry, ready, go, out = map(Path, sys.argv[1:5])
+robot = PinocchioRobot(load_robot_description(geometry / "robots" / "hrp2.yaml", allowed_roots=[geometry]))
+grid = ReachGrid(x=(0.2, 0.4), y=(-0.3, -0.1), z=(0.8, 1.0), step=0.1)
+ready.touch()
+while not go.exists():  # both processes start their first run together
+    time.sleep(0.002)
+built = []
+area = load_or_build(robot, grid=grid, workers=1, progress=lambda done, total: built.append(done))
+save_reachable_area(area, out)
+print("built" if built else "loaded")
+"""
+
+
+def test_two_first_runs_at_once_never_see_a_half_written_map(tmp_path):
+    """Two processes miss the same empty ``ENVMANIP_CACHE`` at once: each builds (or loads
+    what the other wrote) and both succeed; meanwhile every file that appears under the
+    cache's name loads whole, and in the end the one cached file is the map each got."""
+    grid = ReachGrid(x=(0.2, 0.4), y=(-0.3, -0.1), z=(0.8, 1.0), step=0.1)  # as _FIRST_RUN's
+    description = load_robot_description(GEOMETRY / "robots" / "hrp2.yaml", allowed_roots=[GEOMETRY])
+    cache = tmp_path / "cache"  # not there yet: the first writer creates it
+    cached = cache_path(description, grid, cache)
+    env = {**os.environ, "ENVMANIP_CACHE": str(cache)}
+    go = tmp_path / "go"
+    runs = [subprocess.Popen([sys.executable, "-c", _FIRST_RUN, str(GEOMETRY), str(tmp_path / f"ready-{i}"),
+                              str(go), str(tmp_path / f"got-{i}.npz")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+             for i in range(2)]
+    try:
+        deadline = time.monotonic() + 120
+        while not all((tmp_path / f"ready-{i}").exists() for i in range(2)):
+            assert time.monotonic() < deadline and all(run.poll() is None for run in runs), "a run did not start"
+            time.sleep(0.002)
+        go.touch()
+        while any(run.poll() is None for run in runs):  # a reader's view while the runs write
+            if cached.exists():
+                assert load_reachable_area(cached, cache_key(description, grid)) is not None
+            assert time.monotonic() < deadline, "the runs did not finish"
+        outputs = [run.communicate(timeout=60) for run in runs]
+    finally:
+        for run in runs:
+            if run.poll() is None:
+                run.kill()
+    for run, (out, err) in zip(runs, outputs, strict=True):
+        assert run.returncode == 0, err
+        assert "Traceback" not in err and out.strip() in ("built", "loaded")
+    assert "built" in {out.strip() for out, _ in outputs}, outputs
+    assert sorted(p.name for p in cache.iterdir()) == [cached.name]  # no temporary file left
+    stored = load_reachable_area(cached, cache_key(description, grid))
+    assert stored is not None and stored.count("right") == 27
+    for i in range(2):
+        assert load_reachable_area(tmp_path / f"got-{i}.npz") == stored
