@@ -41,9 +41,17 @@ class Case:
         self.robot = PinocchioRobot(self.scene.robot)
 
 
+class Cases(dict):
+    """The solved scenes, each solved on first use (the default suite solves ``paper_lab`` only)."""
+
+    def __missing__(self, name: str) -> Case:
+        self[name] = case = Case(name)
+        return case
+
+
 @pytest.fixture(scope="module")
-def cases() -> dict[str, Case]:
-    return {name: Case(name) for name in SCENES}
+def cases() -> Cases:
+    return Cases()
 
 
 # --- editing helpers ---------------------------------------------------------------------------
@@ -458,19 +466,27 @@ DOORWAY_CHAIR = [
 """doorway_chair mutations."""
 
 CORPUS = [("paper_lab", *m) for m in PAPER_LAB] + [("doorway_chair", *m) for m in DOORWAY_CHAIR]
+SLOW_SCENES = ("doorway_chair",)
+"""Scenes whose mutations run in the slow step only (each scene costs a solve)."""
 
 
-def test_the_solved_plans_are_valid(cases):
-    for case in cases.values():
-        assert validate_plan(case.plan, case.scene, robot=case.robot) is None
+def _params(entries):
+    return [pytest.param(*e, id=f"{e[0]}-{e[1].__name__}",
+                         marks=pytest.mark.slow if e[0] in SLOW_SCENES else ()) for e in entries]
+
+
+@pytest.mark.parametrize("scene_name", [pytest.param(s, marks=pytest.mark.slow if s in SLOW_SCENES else ())
+                                        for s in SCENES])
+def test_the_solved_plans_are_valid(cases, scene_name):
+    case = cases[scene_name]
+    assert validate_plan(case.plan, case.scene, robot=case.robot) is None
 
 
 def test_the_corpus_is_large_enough():
     assert len(CORPUS) >= 40
 
 
-@pytest.mark.parametrize(("scene_name", "mutate", "index", "check"), CORPUS,
-                         ids=[f"{c[0]}-{c[1].__name__}" for c in CORPUS])
+@pytest.mark.parametrize(("scene_name", "mutate", "index", "check"), _params(CORPUS))
 def test_each_mutation_is_rejected_by_its_check(cases, scene_name, mutate, index, check):
     case = cases[scene_name]
     plan, scene = mutate(case, case.plan, case.scene)

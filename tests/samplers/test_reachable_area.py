@@ -518,6 +518,7 @@ print("built" if built else "loaded")
 """
 
 
+@pytest.mark.slow  # two processes build a map: in .ci/run's second step
 def test_two_first_runs_at_once_never_see_a_half_written_map(tmp_path):
     """Two processes miss the same empty ``ENVMANIP_CACHE`` at once: each builds (or loads
     what the other wrote) and both succeed; meanwhile every file that appears under the
