@@ -11,6 +11,8 @@ import pytest
 
 from tests.fuzz.readers import DOMAIN, PLAN, REPO
 
+pytestmark = pytest.mark.slow  # subprocess runs of the command line: in .ci/run's second step
+
 SCENE = REPO / "scenes" / "paper_lab.yaml"
 PLAN_DATA = json.loads(PLAN.read_bytes())
 

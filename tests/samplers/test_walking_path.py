@@ -388,7 +388,7 @@ def test_running_out_of_budget_is_no_path():
     assert out.failure is Failure.NO_PATH
 
 
-@pytest.mark.parametrize("seed", [0, 2, *(pytest.param(s, marks=pytest.mark.slow) for s in (1, 3, 4, 5))])
+@pytest.mark.parametrize("seed", [0, *(pytest.param(s, marks=pytest.mark.slow) for s in (1, 2, 3, 4, 5))])
 def test_paths_in_clutter_are_valid_and_reach_the_goal(seed):
     world = clutter_world(seed)
     rng = np.random.default_rng(100 + seed)
