@@ -179,12 +179,7 @@ class DisplaceStep:
     trajectory: Trajectory
 
     def __post_init__(self) -> None:
-        _check_name(self.object, "displace.object")
-        _set(self, "pddl", str(self.pddl))
-        _set(self, "from_pose", as_waypoint(self.from_pose, "displace.from"))
-        _set(self, "to_pose", as_waypoint(self.to_pose, "displace.to"))
-        _set(self, "path", as_path(self.path, "displace.path"))
-        _set(self, "object_path", as_path(self.object_path, "displace.object_path"))
+        _set_moving(self)
         _set(self, "trajectory", as_trajectory(self.trajectory, "displace.trajectory"))
 
     @property
@@ -240,16 +235,23 @@ class PushStep:
     object_path: BasePath
 
     def __post_init__(self) -> None:
-        _check_name(self.object, "push.object")
-        _set(self, "pddl", str(self.pddl))
-        _set(self, "from_pose", as_waypoint(self.from_pose, "push.from"))
-        _set(self, "to_pose", as_waypoint(self.to_pose, "push.to"))
-        _set(self, "path", as_path(self.path, "push.path"))
-        _set(self, "object_path", as_path(self.object_path, "push.object_path"))
+        _set_moving(self)
 
     @property
     def base_path(self) -> BasePath:
         return self.path
+
+
+def _set_moving(step: DisplaceStep | PushStep) -> None:
+    """Check and normalise the fields every step that moves an object has (named after the
+    step's action in errors: ``displace.from``)."""
+    action = step.action
+    _check_name(step.object, f"{action}.object")
+    _set(step, "pddl", str(step.pddl))
+    _set(step, "from_pose", as_waypoint(step.from_pose, f"{action}.from"))
+    _set(step, "to_pose", as_waypoint(step.to_pose, f"{action}.to"))
+    _set(step, "path", as_path(step.path, f"{action}.path"))
+    _set(step, "object_path", as_path(step.object_path, f"{action}.object_path"))
 
 
 Step = WalkStep | GraspStep | DisplaceStep | ReleaseStep | PushStep

@@ -46,22 +46,17 @@ def _step_to_dict(step: Step) -> dict[str, Any]:
         out["object"] = step.object
         out["stance"] = [_number(v) for v in step.stance]
         out["trajectory"] = _points(step.trajectory)
-    elif isinstance(step, DisplaceStep):
+    elif isinstance(step, (DisplaceStep, PushStep)):
         out["object"] = step.object
         out["from"] = [_number(v) for v in step.from_pose]
         out["to"] = [_number(v) for v in step.to_pose]
         out["path"] = _points(step.path)
         out["object_path"] = _points(step.object_path)
-        out["trajectory"] = _points(step.trajectory)
+        if isinstance(step, DisplaceStep):
+            out["trajectory"] = _points(step.trajectory)
     elif isinstance(step, ReleaseStep):
         out["object"] = step.object
         out["trajectory"] = _points(step.trajectory)
-    elif isinstance(step, PushStep):
-        out["object"] = step.object
-        out["from"] = [_number(v) for v in step.from_pose]
-        out["to"] = [_number(v) for v in step.to_pose]
-        out["path"] = _points(step.path)
-        out["object_path"] = _points(step.object_path)
     else:  # pragma: no cover - Plan only holds the step types above
         raise TypeError(f"not a plan step: {type(step).__name__}")
     return out

@@ -345,14 +345,7 @@ def lattice_walk(lattice: IncrementalGrid, present, start: Pose2D, goals: Sequen
         if not starts:
             continue
         wx, wy = grid.spec.shape
-        targets: dict[int, tuple[int, float]] = {}
-        sources: dict[tuple[int, int], float] = {}
-        for k, goal in enumerate(goals):
-            for h, ix, iy, cost in _seeds(grid, goal, heading_weight, lambda a, b: joins(b, a), lazy):
-                s = (h * wx + ix) * wy + iy
-                if s not in targets or cost < targets[s][1]:
-                    targets[s] = (k, cost)
-                sources[(ix, iy)] = min(cost, sources.get((ix, iy), math.inf))
+        targets, sources = _goal_targets(grid, goals, heading_weight, joins, lazy)
         if not targets:
             continue
         if lazy:
@@ -385,15 +378,7 @@ def lattice_walk(lattice: IncrementalGrid, present, start: Pose2D, goals: Sequen
             return LatticeResult(None, math.inf, expansions, scope, stopped=True)
         if states is None:
             continue
-        plane = wx * wy
-        poses = [start.as_tuple()]
-        for s in states:
-            h, rest = divmod(s, plane)
-            ix, iy = divmod(rest, wy)
-            p = grid.spec.pose_of(h, ix, iy)
-            poses.append((p.x, p.y, p.yaw))
-        poses.append(goals[reached].as_tuple())
-        return LatticeResult(np.array(poses, dtype=float), cost, expansions, scope)
+        return LatticeResult(_path_poses(grid, states, start, goals[reached]), cost, expansions, scope)
     return LatticeResult(None, math.inf, expansions, scope)
 
 
@@ -404,15 +389,7 @@ def grid_path(grid: ConfigurationGrid, start: Pose2D, goals: Sequence[Pose2D], *
     body (a window of the floor: `envmanip_tamp.samplers.cspace_grid.build_grid`), by the search
     of `lattice_walk` (ends in blocked cells joined by ``joins``; ``max_expansions``: a budget)."""
     starts = _seeds(grid, start, heading_weight, joins)
-    wx, wy = grid.spec.shape
-    targets: dict[int, tuple[int, float]] = {}
-    sources: dict[tuple[int, int], float] = {}
-    for k, goal in enumerate(goals):
-        for h, ix, iy, cost in _seeds(grid, goal, heading_weight, lambda a, b: joins(b, a)):
-            s = (h * wx + ix) * wy + iy
-            if s not in targets or cost < targets[s][1]:
-                targets[s] = (k, cost)
-            sources[(ix, iy)] = min(cost, sources.get((ix, iy), math.inf))
+    targets, sources = _goal_targets(grid, goals, heading_weight, joins)
     if not starts or not targets:
         return LatticeResult(None, math.inf, 0, "no lattice cell joins an end")
     heuristic = coarse_geodesic(grid.free.any(axis=0), sources, grid.spec.resolution)
@@ -420,6 +397,28 @@ def grid_path(grid: ConfigurationGrid, start: Pose2D, goals: Sequence[Pose2D], *
                                                epsilon, max_expansions=max_expansions)
     if states is None:
         return LatticeResult(None, math.inf, n, "the window", stopped=stopped)
+    return LatticeResult(_path_poses(grid, states, start, goals[reached]), cost, n, "the window")
+
+
+def _goal_targets(grid: ConfigurationGrid, goals: Sequence[Pose2D], heading_weight: float, joins,
+                  lazy: bool = False) -> tuple[dict[int, tuple[int, float]], dict[tuple[int, int], float]]:
+    """The goal states of a search of ``grid``: flat state -> (goal index, cost to join it), and
+    the 2-D cells they lie in -> that cost (the heuristic's sources); see `_seeds`."""
+    wx, wy = grid.spec.shape
+    targets: dict[int, tuple[int, float]] = {}
+    sources: dict[tuple[int, int], float] = {}
+    for k, goal in enumerate(goals):
+        for h, ix, iy, cost in _seeds(grid, goal, heading_weight, lambda a, b: joins(b, a), lazy):
+            s = (h * wx + ix) * wy + iy
+            if s not in targets or cost < targets[s][1]:
+                targets[s] = (k, cost)
+            sources[(ix, iy)] = min(cost, sources.get((ix, iy), math.inf))
+    return targets, sources
+
+
+def _path_poses(grid: ConfigurationGrid, states: Sequence[int], start: Pose2D, goal: Pose2D) -> np.ndarray:
+    """The (N, 3) poses of a search's ``states`` (cell centres), ``start`` and ``goal`` added."""
+    wx, wy = grid.spec.shape
     plane = wx * wy
     poses = [start.as_tuple()]
     for s in states:
@@ -427,8 +426,8 @@ def grid_path(grid: ConfigurationGrid, start: Pose2D, goals: Sequence[Pose2D], *
         ix, iy = divmod(rest, wy)
         p = grid.spec.pose_of(h, ix, iy)
         poses.append((p.x, p.y, p.yaw))
-    poses.append(goals[reached].as_tuple())
-    return LatticeResult(np.array(poses, dtype=float), cost, n, "the window")
+    poses.append(goal.as_tuple())
+    return np.array(poses, dtype=float)
 
 
 def merge_runs(path: np.ndarray) -> np.ndarray:
