@@ -30,6 +30,11 @@
 ;;;   distance = walk-distance
 ;;;   workload = workload, then walk-distance to break ties
 ;;;   objects  = displacements, then walk-distance to break ties
+;;;   time     = execution-time (s), then walk-distance to break ties. While planning, its
+;;;              estimate below: walking 4 s a metre (HRP-2 walks about 0.25 m/s), carrying
+;;;              6 s a metre (shorter, slower steps), 4 s for each reach and each release
+;;;              motion; the plan's cost is then the execution time of its walking patterns
+;;;              and whole-body motions (envmanip solve --walking pattern).
 ;;; total-cost (for planners that read only action costs, e.g. Fast Downward) is
 ;;; walk-distance + workload: walk adds its length, displace its length plus its workload;
 ;;; grasp and release add nothing (their effort is part of the displacement's workload).
@@ -74,6 +79,7 @@
     (walk-distance) - number                ; m, approaches and carrying included
     (workload) - number                     ; kg, sum over displacements of mass x factor
     (displacements) - number                ; number of displacements
+    (execution-time) - number               ; s, the estimate of the header (--cost time)
     (path-length ?t - path) - number        ; m, reported by the sampler that made ?t
     (mass ?o - movable) - number            ; kg, from the scene or the geometry file
     (workload-factor ?o - movable) - number) ; geometry file: workload_factor, or by
@@ -106,6 +112,7 @@
     :effect (and (not (robot-at ?q1))
                  (robot-at ?q2)
                  (increase (walk-distance) (path-length ?t))
+                 (increase (execution-time) (* 4.0 (path-length ?t)))
                  (increase (total-cost) (path-length ?t))))
 
   ;; Standing at ?q, put the hands on ?o (at ?p) in grasp ?g.
@@ -117,7 +124,8 @@
                        (stance ?o ?p ?g ?q)            ; standing-location (VI-A)
                        (reach-motion ?o ?p ?g ?q ?tr)) ; whole-body-reach (VII-B): IK, balance
     :effect (and (holding ?o ?g)
-                 (not (hand-empty))))
+                 (not (hand-empty))
+                 (increase (execution-time) 4.0)))
 
   ;; Carry (lift) or push (?o's manipulation mode) the held object from ?p1 to ?p2 while the
   ;; base walks from ?q1 to ?q2 along ?t, moving the body along ?tr.
@@ -136,6 +144,7 @@
                  (increase (workload) (* (mass ?o) (workload-factor ?o)))
                  (increase (walk-distance) (path-length ?t))
                  (increase (displacements) 1)
+                 (increase (execution-time) (* 6.0 (path-length ?t)))
                  (increase (total-cost)
                            (+ (path-length ?t) (* (mass ?o) (workload-factor ?o))))))
 
@@ -147,7 +156,8 @@
                        (robot-at ?q)
                        (release-motion ?o ?p ?g ?q ?tr)) ; whole-body-release (VII-B)
     :effect (and (hand-empty)
-                 (not (holding ?o ?g))))
+                 (not (holding ?o ?g))
+                 (increase (execution-time) 4.0)))
 
   ;; ------------------------------------------------------------------------- samplers
   ;; Given inputs satisfying :domain, a sampler yields outputs satisfying :certified; a test

@@ -51,16 +51,22 @@ def _output(path: str | None, field: str, suffix: str) -> Path | None:
     out = Path(path)
     if out.suffix.lower() != suffix:
         raise InputError.at(out, f"the output must be a {suffix} file", field=field, expected=f"a path ending in {suffix}")
+    _check_writable_output(out, field)
+    return out
+
+
+def _check_writable_output(out: Path, field: str) -> None:
+    """Refuse (`InputError`, before any work) an output path whose folder is missing or refuses
+    new files, or that is a folder itself."""
     if not out.parent.is_dir():
         raise InputError.at(out, "output folder does not exist", field=field, expected="an existing folder")
     if out.is_dir():
-        raise InputError.at(out, "is a folder", field=field, expected=f"a file path ending in {suffix}")
+        raise InputError.at(out, "is a folder", field=field, expected="a file path")
     try:
         check_writable(out.parent)
     except OSError as exc:
         raise InputError.at(out, f"cannot write in its folder: {exc.strerror or exc}", field=field,
                             expected="a folder where files can be created") from None
-    return out
 
 
 def _write_output(write: Callable[[], None], out: Path, field: str) -> None:
@@ -94,21 +100,27 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from envmanip_tamp.inputs import load_inputs
     from envmanip_tamp.plan.writer import write_plan
     from envmanip_tamp.planner import solve
+    from envmanip_tamp.samplers.memory_budget import check_memory
 
     started = time.perf_counter()  # the time limit bounds the whole run, reading the inputs included
     plan_out = _output(args.output, "-o", ".json")
-    picture = _output(args.render, "--render", ".png")
+    if args.render is not None:
+        from envmanip_tamp.render.formats import output_format  # no drawing library yet
+    picture = _output(args.render, "--render", output_format(args.render) if args.render is not None else ".png")
     if not args.time_limit > 0:
         raise InputError.at("--time-limit", f"not a positive number of seconds: {args.time_limit}",
                             expected="a time limit > 0 s")
+    memory_limit = _memory_limit(args.memory_limit)
     inputs = None
     try:
         if getattr(args, "interrupted_at_start", False):
             raise KeyboardInterrupt
         inputs = load_inputs(Path(args.domain), Path(args.scene))
+        check_memory(inputs.scene, memory_limit)  # a floor too large: exit 2 before anything is built
         plan = solve(inputs, strategy=args.strategy, cost=args.cost, seed=args.seed,
                      time_limit_s=args.time_limit, progress=_progress_bar("reachable area"),
-                     walk_planner=args.walk_planner, started=started)
+                     walk_planner=args.walk_planner, started=started, walking=args.walking,
+                     memory_limit_gb=memory_limit)
     except KeyboardInterrupt:
         if plan_out is None:
             raise
@@ -121,6 +133,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"  displaced: {', '.join(plan.displaced) if plan.displaced else 'nothing'}")
         print(f"  cost {m.cost:.3f}, walking distance {m.walk_distance:.2f} m, workload {m.workload:.2f}"
               f"{_walk_efficiency(m)}")
+        if plan.walking is not None:
+            print(f"  walking: {m.footsteps} footsteps, execution time {m.execution_time_s:.1f} s")
     else:
         print(f"  reason: {plan.reason}")
     print(f"  planning time {m.planning_time_s:.2f} s, sampler calls {sum(m.sampler_calls.values())}")
@@ -128,12 +142,23 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         _write_output(lambda: write_plan(plan, plan_out), plan_out, "-o")
         print(f"wrote {plan_out}")
     if picture is not None:
-        from envmanip_tamp.render import render_top_down  # matplotlib: only when drawing
+        from envmanip_tamp.render.formats import render_file  # drawing libraries: only when drawing
 
-        _write_output(lambda: render_top_down(inputs.scene, picture, plan=plan if plan.status == "solved" else None),
+        _write_output(lambda: render_file(inputs.scene, picture, plan=plan if plan.status == "solved" else None),
                       picture, "--render")
         print(f"wrote {picture}")
     return EXIT_OK if plan.status == "solved" else EXIT_NO_PLAN  # unsolvable, failed, timeout: 1
+
+
+def _memory_limit(gb: float | None) -> float:
+    """``--memory-limit`` (GB), checked; its default: a share of the memory available now."""
+    from envmanip_tamp.samplers.memory_budget import default_memory_limit_gb
+
+    if gb is None:
+        return default_memory_limit_gb()
+    if not (gb > 0 and gb != float("inf")):
+        raise InputError.at("--memory-limit", f"not a positive number of GB: {gb}", expected="a memory limit > 0 GB")
+    return gb
 
 
 def _walk_efficiency(m) -> str:
@@ -147,23 +172,22 @@ def _walk_efficiency(m) -> str:
 def _cmd_render(args: argparse.Namespace) -> int:
     from envmanip_tamp.inputs import load_inputs
     from envmanip_tamp.plan.reader import read_plan
-    from envmanip_tamp.render import render_3d, render_top_down
+    from envmanip_tamp.render.formats import output_format, render_file
 
     out = Path(args.output)
-    if out.suffix.lower() != ".png":
-        raise InputError.at(out, "output must be a PNG file", field="-o", expected="a path ending in .png")
-    if not out.parent.is_dir():
-        raise InputError.at(out, "output folder does not exist", field="-o", expected="an existing folder")
+    suffix = output_format(out)  # the suffix picks the format; an unknown one: exit 2, nothing written
+    _check_writable_output(out, "-o")  # an unwritable -o: exit 2 before any work
+    if args.view == "3d" and suffix != ".png":
+        raise InputError.at(out, "--view 3d draws a PNG still", field="--view",
+                            expected="an OUT.png, or --view top with .html or .gif")
+    if args.reachable_area and (args.view == "3d" or suffix != ".png"):
+        raise InputError.at(out, "--reachable-area is drawn on the top view only", field="--view",
+                            expected="--view top and an OUT.png")
     inputs = load_inputs(Path(args.domain), Path(args.scene))
     plan = read_plan(Path(args.plan)) if args.plan else None
-    if args.view == "3d":
-        if args.reachable_area:
-            raise InputError.at(out, "--reachable-area is drawn on the top view only", field="--view",
-                                expected="--view top")
-        render_3d(inputs.scene, out, plan=plan)
-    else:
-        area = _reachable_area(inputs.scene) if args.reachable_area else None
-        render_top_down(inputs.scene, out, plan=plan, reachable_area=area)
+    area = _reachable_area(inputs.scene) if args.reachable_area else None
+    _write_output(lambda: render_file(inputs.scene, out, plan=plan, view=args.view, reachable_area=area),
+                  out, "-o")
     print(f"wrote {out}")
     return EXIT_OK
 
@@ -203,11 +227,43 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         raise InputError.at(args.plan, f"the plan is for scene '{plan.scene}'", field="scene",
                             expected=f"a plan for '{inputs.scene.name}'")
     violation = validate_plan(plan, inputs.scene)
-    if violation is None:
-        print(f"valid: {len(plan.steps)} steps, displaced {', '.join(plan.displaced) or 'nothing'}")
-        return EXIT_OK
-    print(f"invalid: {violation}")
-    return EXIT_NO_PLAN
+    if violation is not None:
+        print(f"invalid: {violation}")
+        return EXIT_NO_PLAN
+    print(f"valid: {len(plan.steps)} steps, displaced {', '.join(plan.displaced) or 'nothing'}")
+    if args.physics:
+        return _physics(inputs.scene, plan)
+    return EXIT_OK
+
+
+def _physics(scene, plan) -> int:
+    """``validate --physics``: every walking step's joint trajectory tracked by position
+    control in PyBullet's physics on a flat floor (`envmanip_tamp.walking.physics.replay`);
+    exit 1 unless the robot stays upright in every one."""
+    from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+    from envmanip_tamp.walking.physics import plan_step_motion, replay
+    from envmanip_tamp.walking.steps import Footstep, carrying, stance_feet
+    from envmanip_tamp.world.se2 import Pose2D
+
+    params = scene.robot.walking
+    walking = [(i, s) for i, s in enumerate(plan.steps) if getattr(s, "walking", None) is not None]
+    if params is None or not walking:
+        print("physics: the plan has no walking patterns to replay (solve it with --walking pattern)")
+        return EXIT_NO_PLAN
+    robot = PinocchioRobot(scene.robot)
+    upright = True
+    for i, step in walking:
+        step_params = carrying(params) if step.action == "displace" else params
+        footsteps = [Footstep(f.side, Pose2D(*f.pose), f.t) for f in step.walking.footsteps]
+        motion = plan_step_motion(robot, step.trajectory, footsteps, stance_feet(Pose2D(*step.path[0]), params),
+                                  step_params, step.walking.dt)
+        report = replay(scene.robot, motion)
+        ok = report.upright()
+        upright = upright and ok
+        print(f"physics: step {i} ({step.action}, {report.duration:.1f} s): {'upright' if ok else 'FELL OR SLID'}, "
+              f"base height within {report.height_error * 100:.1f} cm of the plan's, "
+              f"feet slid at most {report.slip * 100:.1f} cm")
+    return EXIT_OK if upright else EXIT_NO_PLAN
 
 
 def _bench_folder(path: str) -> Path:
@@ -314,6 +370,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from envmanip_tamp.samplers.walk_planner_names import LATTICE, walk_planners
     from envmanip_tamp.strategies.registry import STRATEGIES
+    from envmanip_tamp.strategies.walking_modes import WALKING_MODES
     from envmanip_tamp.symbolic.costs import COSTS
 
     solve = sub.add_parser("solve", help="plan: which objects to displace, where, and how")
@@ -325,27 +382,39 @@ def build_parser() -> argparse.ArgumentParser:
                        help="cost criterion (default: distance)")
     solve.add_argument("--walk-planner", choices=list(walk_planners()), default=LATTICE,
                        help="walking paths: the configuration lattice (default) or an OMPL planner")
+    solve.add_argument("--walking", choices=list(WALKING_MODES), default=None,
+                       help="footsteps, walking patterns and whole-body walking motions on every walk "
+                            "(pattern; the default for --cost time) or base paths only (none, the default)")
     solve.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     solve.add_argument("--time-limit", type=float, default=60.0, metavar="S",
                        help="planning time limit in seconds (default: 60)")
+    solve.add_argument("--memory-limit", type=float, default=None, metavar="GB",
+                       help="bound on planning memory in GB (2^30 bytes); a floor needing more is refused "
+                            "(default: half the memory available when the run starts)")
     solve.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan (whatever its status)")
-    solve.add_argument("--render", metavar="PLAN.png", help="draw the plan over the scene")
+    solve.add_argument("--render", metavar="PLAN.png|.html|.gif",
+                       help="draw the plan: .png top-down map, .html 3-D replay, .gif animation")
 
     validate = sub.add_parser("validate", help="replay a plan and check it")
     validate.add_argument("domain", metavar="DOMAIN", help="PDDL domain file")
     validate.add_argument("scene", metavar="SCENE", help="scene YAML file")
     validate.add_argument("plan", metavar="PLAN.json", help="the plan to check")
+    validate.add_argument("--physics", action="store_true",
+                          help="also replay every walking step in PyBullet's physics: the robot must stay "
+                               "upright (base within 5 cm of its height, feet sliding at most 2 cm)")
 
     check = sub.add_parser("check", help="parse and validate a domain and a scene")
     check.add_argument("domain", metavar="DOMAIN", help="PDDL domain file (domains/envmanip.pddl)")
     check.add_argument("scene", metavar="SCENE", help="scene YAML file")
 
-    render = sub.add_parser("render", help="draw a scene (and a plan) to a PNG")
+    render = sub.add_parser("render", help="draw a scene (and a plan): PNG map, HTML 3-D replay or GIF")
     render.add_argument("scene", metavar="SCENE", help="scene YAML file")
     render.add_argument("--plan", metavar="PLAN.json", help="a plan to draw over the scene")
-    render.add_argument("-o", "--output", metavar="OUT.png", required=True, help="the PNG to write")
+    render.add_argument("-o", "--output", metavar="OUT.png|.html|.gif", required=True,
+                        help="the file to write; its suffix picks the format: .png still, "
+                             ".html 3-D replay (one offline page), .gif animated replay")
     render.add_argument("--view", choices=RENDER_VIEWS, default="top",
-                        help="top: top-down map (default); 3d: PyBullet camera view with the robot")
+                        help="for .png: top: top-down map (default); 3d: PyBullet camera view with the robot")
     render.add_argument("--reachable-area", action="store_true",
                         help="draw the hands' reachable area around the robot at its start (paper Fig. 6)")
     render.add_argument("--domain", metavar="DOMAIN", default=None,

@@ -17,9 +17,13 @@ from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.inputs import Inputs
 from envmanip_tamp.plan.model import Metrics, Plan
 from envmanip_tamp.plan.walk_bound import walk_efficiency
+from envmanip_tamp.samplers.base import Failure
+from envmanip_tamp.samplers.memory_budget import cache_bounds, check_memory
 from envmanip_tamp.samplers.walk_planner_names import LATTICE, walk_planners
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import strategy as strategy_named
+from envmanip_tamp.strategies.walking_modes import NONE, PATTERN, WALKING_MODES
+from envmanip_tamp.strategies.walking_patterns import add_walking_patterns
 from envmanip_tamp.symbolic.costs import cost_criterion
 
 log = logging.getLogger(__name__)
@@ -31,7 +35,8 @@ class InvalidPlanError(EnvmanipError):
 
 
 def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: float,
-          progress=None, walk_planner: str = LATTICE, started: float | None = None) -> Plan:
+          progress=None, walk_planner: str = LATTICE, started: float | None = None,
+          walking: str | None = None, memory_limit_gb: float | None = None) -> Plan:
     """Plan for ``inputs``.
 
     The plan's status is ``solved``; ``unsolvable`` (proved: the reason states the proof);
@@ -49,11 +54,20 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
         started: the ``time.perf_counter()`` value at which the run began (the command line
             passes its own start, so that reading the inputs counts too); default: now. The
             deadline is ``started + time_limit_s``.
+        walking: ``pattern`` (footsteps, walking patterns and walking motions on every walk,
+            `envmanip_tamp.strategies.walking_patterns`), ``none`` (base paths only), or
+            None: ``none``, but ``pattern`` for ``cost`` ``time`` (which needs them).
+        memory_limit_gb: the bound (GB, 2^30 bytes) on planning memory, estimated from the
+            floor before anything is built (`envmanip_tamp.samplers.memory_budget`): a floor
+            whose estimate exceeds it raises `MemoryLimitError` (exit 2); None: no bound.
     """
     from envmanip_tamp.validation import validate_plan
+    from envmanip_tamp.validation.walking import WALKING_CHECKS
 
     if walk_planner not in walk_planners():
         raise EnvmanipError(f"unknown walking planner {walk_planner!r}; known: {', '.join(walk_planners())}")
+    walking = walking_mode(inputs, walking, cost)
+    budget = None if memory_limit_gb is None else check_memory(inputs.scene, memory_limit_gb)
     started = time.perf_counter() if started is None else started
     deadline = started + time_limit_s
     seed_ompl(seed)
@@ -72,7 +86,9 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
         return violation
 
     ctx = PlanningContext.build(scene, seed=seed, domain=inputs.domain, progress=progress, walk_planner=walk_planner,
-                                validator=check_plan)
+                                validator=check_plan, walking_mode=walking)
+    if budget is not None:  # what the cache keeps across walks: no more than the estimate leaves room for
+        ctx.cache.max_field_bytes, ctx.cache.max_grid_bytes = cache_bounds(memory_limit_gb, budget)
     common["joint_names"] = tuple(ctx.robot.joint_names)
     try:
         result = search(ctx, cost, deadline=deadline)
@@ -84,22 +100,72 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
                                                            for n, c in ctx.stats.counters.items()}),
                         **common)
         r = result.refinement
-        plan = Plan(status="solved", displaced=r.displaced, steps=r.steps,
-                    metrics=Metrics(cost=cost_criterion(cost).plan_cost({"walk-distance": r.walk_distance, "workload": r.workload,
-                                                                           "displacements": len(r.displaced)}),
-                                    walk_distance=r.walk_distance, workload=r.workload,
-                                    planning_time_s=elapsed, sampler_calls=ctx.stats.calls(),
-                                    sampler_successes={n: c.successes
-                                                       for n, c in ctx.stats.counters.items()}),
-                    **common)
-        # the final gate: a refinement the strategy had validated (the same object) passed it
-        violation = None if any(r is result.refinement for r in passed) else validate_plan(plan, scene,
-                                                                                             robot=ctx.robot)
+        totals = {"walk-distance": r.walk_distance, "workload": r.workload, "displacements": len(r.displaced)}
+
+        def make(steps, summary=None, extra=None, elapsed=elapsed) -> Plan:
+            extra = extra or {}
+            return Plan(status="solved", displaced=r.displaced, steps=steps, walking=summary,
+                        metrics=Metrics(cost=cost_criterion(cost).plan_cost({**totals, **extra.pop("totals", {})}),
+                                        walk_distance=r.walk_distance, workload=r.workload,
+                                        planning_time_s=elapsed, sampler_calls=ctx.stats.calls(),
+                                        sampler_successes={n: c.successes for n, c in ctx.stats.counters.items()},
+                                        **extra),
+                        **common)
+
+        def unsolved(status: str, reason: str) -> Plan:
+            return Plan(status=status, reason=reason,
+                        metrics=Metrics(planning_time_s=time.perf_counter() - started, sampler_calls=ctx.stats.calls(),
+                                        sampler_successes={n: c.successes for n, c in ctx.stats.counters.items()}),
+                        **common)
+
+        base = None if cost == "time" else make(r.steps)
+        plan, why_not = base, None
+        if walking == PATTERN:
+            walked = add_walking_patterns(ctx, r.steps, deadline)
+            if walked.ok:
+                w = walked.value
+                plan = make(w.steps, w.summary, {"footsteps": w.footsteps, "execution_time_s": w.execution_time_s,
+                                                 "totals": {"execution-time": w.execution_time_s}},
+                            elapsed=time.perf_counter() - started)
+            elif walked.failure is Failure.BUDGET:
+                return unsolved("timeout", f"the time limit ran out making the walking patterns: {walked.detail}")
+            else:
+                why_not = walked.detail
+        violation = None
+        if plan is not None and plan.walking is not None:
+            violation = validate_plan(plan, scene, robot=ctx.robot)
+            if violation is not None and violation.check in WALKING_CHECKS:
+                why_not, plan, violation = f"its walking patterns fail validation: {violation}", base, None
+        if plan is None:
+            return unsolved("failed", f"--cost time needs walking patterns, and the plan found has none: {why_not}")
+        if why_not is not None:  # the plan stands on its base paths; its walks have no walking motion
+            log.warning("no walking patterns, the plan has base paths only: %s", why_not)
+        if plan.walking is None:
+            # the final gate: a refinement the strategy had validated (the same object) passed it
+            validated = any(p is result.refinement for p in passed)
+            violation = None if validated else validate_plan(plan, scene, robot=ctx.robot)
     finally:
         ctx.close()
     if violation is not None:
         raise InvalidPlanError(f"the {strategy} strategy made a plan that fails validation: {violation}")
     return _with_walk_efficiency(plan, scene, deadline + WALK_BOUND_GRACE * time_limit_s + 0.2)
+
+
+def walking_mode(inputs: Inputs, walking: str | None, cost: str) -> str:
+    """The run's ``--walking`` (`envmanip_tamp.strategies.walking_modes.WALKING_MODES`):
+    ``walking`` if given, else ``none`` (``pattern`` for the ``time`` cost). Raises
+    `EnvmanipError` for a mode the robot or ``cost`` cannot have."""
+    robot = inputs.scene.robot
+    if walking is None:
+        walking = PATTERN if cost == "time" and robot.walking is not None else NONE
+    if walking not in WALKING_MODES:
+        raise EnvmanipError(f"unknown walking mode {walking!r}; known: {', '.join(WALKING_MODES)}")
+    if walking == PATTERN and robot.walking is None:
+        raise EnvmanipError(f"--walking pattern: robot {robot.name!r} has no 'walking' section in its "
+                            "description (expected walking parameters, or --walking none)")
+    if cost == "time" and walking != PATTERN:
+        raise EnvmanipError("--cost time needs walking patterns (expected --walking pattern)")
+    return walking
 
 
 WALK_BOUND_GRACE = 0.025

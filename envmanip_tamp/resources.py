@@ -10,6 +10,7 @@ its precomputed reachable area (``hrp2.reachable.npz``, see
 
 from __future__ import annotations
 
+import os
 import sys
 from functools import cache
 from pathlib import Path
@@ -47,3 +48,15 @@ def geometry_roots(domain_file: Path) -> tuple[Path, ...]:
     if shipped not in roots:
         roots.append(shipped)
     return tuple(roots)
+
+
+def cache_root() -> Path:
+    """The folder of the package's caches: ``$ENVMANIP_CACHE``, else
+    ``$XDG_CACHE_HOME/envmanip-tamp``, else ``~/.cache/envmanip-tamp`` (the reachable-area
+    maps of `envmanip_tamp.samplers.reachable_area` and the planning copies of package URDFs
+    of `envmanip_tamp.world.robot_packages`)."""
+    if os.environ.get("ENVMANIP_CACHE"):
+        return Path(os.environ["ENVMANIP_CACHE"])
+    if os.environ.get("XDG_CACHE_HOME"):
+        return Path(os.environ["XDG_CACHE_HOME"]) / "envmanip-tamp"
+    return Path.home() / ".cache" / "envmanip-tamp"

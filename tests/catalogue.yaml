@@ -52,6 +52,28 @@ scenes:
       (trash box leaves 0.13 m), table_8 covers a 1.0 m opening 0.05 m from the wall.
       red_chair_1, blue_trash_box_4, green_trash_box_6, table_9 are on no route.
 
+  - scene: paper_lab_wide.yaml
+    solvable: true
+    strategies: {task-graph: solved, backtrack: solved}
+    expected:
+      distance:
+        displaced_set: [brown_box_5, red_chair_2, red_chair_3]
+        displaced_order: [brown_box_5, red_chair_2, red_chair_3]
+      workload:
+        displaced_set: [blue_trash_box_7, red_chair_3]
+        displaced_order: [blue_trash_box_7, red_chair_3]
+      objects:
+        displaced_set: [blue_trash_box_7, red_chair_3]
+        displaced_order: [blue_trash_box_7, red_chair_3]
+    notes: >-
+      paper_lab stretched about 1.4 times for TALOS (robot.model talos, 0.46 m x 1.12 m
+      footprint; needs the extra envmanip-tamp[robots]): the same three passages and the
+      same expected displacements. Task-graph routes: {5,2,3} 10.5 m, {5,8,3} 17.8 m,
+      {7,3} 22.1 m. Gaps: gap_A and gap_T 0.8 m (the box, lengthwise, leaves 0.25 m a side,
+      the trash box 0.23 m), door_B and door_3 1.2 m (a chair leaves 0.375 m a side, less
+      than TALOS's 0.46 m depth), the aisle 1.6 m, table_8 covers a 1.4 m opening 0.05 m
+      from the wall. Both strategies, all three costs, checked for TALOS (--walking none).
+
   - scene: free_walk.yaml
     solvable: true
     strategies: {task-graph: solved, backtrack: solved}

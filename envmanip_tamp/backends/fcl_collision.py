@@ -415,6 +415,19 @@ class FclCollisionWorld:
         return (translation[:, 2] - np.sum(vertical * self._box_half, axis=1)
                 - np.where(self._is_cylinder, cylinder, 0.0) - np.where(self._is_sphere, self._radius, 0.0))
 
+    def robot_silhouette(self, q: np.ndarray) -> np.ndarray:
+        """Floor points (M, 2; m, world xy) whose convex hull contains the floor projection of
+        every collision primitive of the robot at configuration ``q``: the corners of each
+        primitive's bounding box (a cylinder's or sphere's by its radius and half length)."""
+        rotation, translation = self._part_transforms(q)
+        half = self._box_half.copy()
+        cylinder = np.column_stack([self._radius, self._radius, self._half_length])
+        sphere = np.repeat(self._radius[:, None], 3, axis=1)
+        half = np.where(self._is_cylinder[:, None], cylinder, np.where(self._is_sphere[:, None], sphere, half))
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+        corners = np.einsum("nij,knj->nki", rotation, signs[:, None, :] * half[None, :, :]) + translation[:, None, :]
+        return corners[:, :, :2].reshape(-1, 2)
+
     def robot_link_collisions(self, q: np.ndarray, *, ignore: Collection[str] = ()) -> list[tuple[str, str]]:
         """Sorted (robot link, object name) pairs in collision at configuration ``q`` (pinocchio
         layout: base position, quaternion x y z w, joints), with (link, `FLOOR`) for links

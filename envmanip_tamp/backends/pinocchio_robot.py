@@ -294,3 +294,18 @@ def polygon_margin(polygon: np.ndarray, point: np.ndarray) -> float:
     t = np.clip(np.einsum("ij,ij->i", rel, edges) / lengths**2, 0.0, 1.0)
     nearest = polygon + t[:, None] * edges
     return -float(np.linalg.norm(nearest - point, axis=1).min())
+
+
+def move_configuration(q: np.ndarray, source, target) -> np.ndarray:
+    """A configuration whose base stood at floor pose ``source``, carried rigidly (on the
+    floor) to ``target``: the same joints, the free-flyer moved by the same transform."""
+    dyaw = target.yaw - source.yaw
+    c, s = math.cos(dyaw), math.sin(dyaw)
+    out = np.array(q, dtype=float)
+    dx, dy = q[0] - source.x, q[1] - source.y
+    out[0] = target.x + c * dx - s * dy
+    out[1] = target.y + s * dx + c * dy
+    hz, hw = math.sin(dyaw / 2.0), math.cos(dyaw / 2.0)
+    x, y, z, w = q[3:7]
+    out[3:7] = (hw * x - hz * y, hw * y + hz * x, hw * z + hz * w, hw * w - hz * z)
+    return out

@@ -29,6 +29,7 @@ from envmanip_tamp.bench.plots import (
     plot_time_per_scene,
     plot_time_vs_objects,
 )
+from envmanip_tamp.bench.replays import replay_file, write_best_replay
 from envmanip_tamp.bench.runs import RunRow
 from envmanip_tamp.bench.summary import (
     GroupSummary,
@@ -216,10 +217,12 @@ def time_limit_table(rows: Sequence[RunRow], ordering: Ordering) -> Table:
 
 @dataclass(frozen=True, slots=True)
 class Picture:
-    """A picture of the report: its file (in the report's folder) and caption."""
+    """A picture of the report: its file (in the report's folder) and caption, and the file of
+    its 3-D replay (an HTML page beside the report) if it has one."""
 
     file: str
     caption: str
+    replay: str | None = None
 
 
 def write_report(
@@ -256,11 +259,14 @@ def write_report(
         if scene in scenes:
             name = f"best_{scene}.png"
             if plot_best_plan(folder, row, scenes[scene], folder / name):
+                replay = replay_file(scene)
+                replayed = write_best_replay(folder, row, scenes[scene], folder / replay)
                 pictures.append(
                     Picture(
                         name,
                         f"{scene}: {ordering.series_label(row.strategy, row.walk_planner)}, cost {row.cost}, "
                         f"seed {row.seed}, displaced {', '.join(row.displaced) or 'nothing'}",
+                        replay if replayed else None,
                     )
                 )
     tables = Tables(
@@ -275,7 +281,8 @@ def write_report(
     write_atomic(
         folder / REPORT_HTML, _html(folder, summary, time_limit, command, tables, figures, pictures)
     )
-    return [folder / REPORT_MD, folder / REPORT_HTML, *(folder / f.file for f in figures + pictures)]
+    replays = [folder / p.replay for p in pictures if p.replay is not None]
+    return [folder / REPORT_MD, folder / REPORT_HTML, *(folder / f.file for f in figures + pictures), *replays]
 
 
 @dataclass(frozen=True, slots=True)
@@ -379,7 +386,7 @@ def _markdown(
         parts += [f"![{f.caption}]({f.file})\n" for f in figures]
     if pictures:
         parts += ["## Best plan per scene", ""]
-        parts += [f"![{f.caption}]({f.file})\n\n{f.caption}\n" for f in pictures]
+        parts += [f"![{f.caption}]({f.file})\n\n{f.caption}{_replay_link_md(f)}\n" for f in pictures]
     return "\n".join(parts).rstrip() + "\n"
 
 
@@ -396,12 +403,18 @@ def _html_notes(notes: Sequence[tuple[str, str]]) -> str:
     return f"<ul>\n{items}\n</ul>"
 
 
+def _replay_link_md(figure: Picture) -> str:
+    return f" ([3-D replay]({figure.replay}))" if figure.replay else ""
+
+
 def _embedded(folder: Path, figure: Picture) -> str:
     data = base64.b64encode((folder / figure.file).read_bytes()).decode("ascii")
     caption = html.escape(figure.caption)
+    link = (f' (<a href="{html.escape(figure.replay)}">3-D replay</a>: play the plan in the browser)'
+            if figure.replay else "")
     return (
         f'<figure><img alt="{caption}" src="data:image/png;base64,{data}">'
-        f"<figcaption>{caption}</figcaption></figure>"
+        f"<figcaption>{caption}{link}</figcaption></figure>"
     )
 
 

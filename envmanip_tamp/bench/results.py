@@ -3,7 +3,9 @@
 Each finished run is added at once: its plan (if any) is written to
 ``plans/SCENE.STRATEGY.WALK_PLANNER.COST.seedN.json``, then both tables are rewritten whole,
 each atomically (`envmanip_tamp.atomic`). So at any moment, an interrupt or a crash included,
-the folder holds every run finished so far and no half-written file. ``results.json`` is
+the folder holds every run finished so far and no half-written file. A sweep killed outright
+(SIGKILL) may leave a write's hidden temporary file (``.results.csv.<hex>.tmp.csv``); resuming
+removes them (`ResultStore.open`: one sweep writes a folder at a time). ``results.json`` is
 the record ``--resume`` reads back; ``results.csv`` holds the same rows for spreadsheets,
 with one column per sampler for calls (``calls.NAME``) and for successes
 (``successes.NAME``), the displaced objects separated by ``;``, and the time-limit overrun
@@ -12,6 +14,7 @@ with one column per sampler for calls (``calls.NAME``) and for successes
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -20,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from envmanip_tamp.atomic import write_atomic
+from envmanip_tamp.atomic import remove_stale_temporaries, write_atomic
 from envmanip_tamp.bench.runs import RunKey, RunOutcome, RunRow
 from envmanip_tamp.errors import InputError
 
@@ -88,6 +91,7 @@ class ResultStore:
                     expected="--resume to continue it, or a new folder",
                 )
             return cls(folder)
+        remove_leftovers(folder)
         if not path.exists():
             return cls(folder)
         return cls(folder, read_rows(path))
@@ -118,6 +122,19 @@ class ResultStore:
         payload = {"format": RESULTS_FORMAT, "rows": [r.to_dict() for r in rows]}
         write_atomic(self.folder / RESULTS_JSON, json.dumps(payload, indent=1) + "\n")
         write_atomic(self.folder / RESULTS_CSV, rows_to_csv(rows))
+
+
+def remove_leftovers(folder: Path) -> int:
+    """Remove the temporary files that a sweep killed while writing left in ``folder``: those of
+    its tables and of its plans, however young (the sweep that resumes is the folder's only
+    writer). Returns how many were removed."""
+    removed = sum(remove_stale_temporaries(folder / name, older_than_s=-1.0) for name in (RESULTS_JSON, RESULTS_CSV))
+    plans = folder / PLANS
+    for temp in plans.glob(".*.json.*.tmp.json") if plans.is_dir() else ():  # `write_atomic`'s names
+        with contextlib.suppress(OSError):
+            temp.unlink()
+            removed += 1
+    return removed
 
 
 def read_rows(path: Path) -> list[RunRow]:

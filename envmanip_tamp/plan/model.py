@@ -22,6 +22,8 @@ from enum import StrEnum
 from types import MappingProxyType
 from typing import ClassVar
 
+from envmanip_tamp.plan.walking_fields import StepWalking, WalkingSummary
+
 PLAN_FORMAT = "envmanip-plan/1"
 
 
@@ -53,12 +55,15 @@ PLAN_KEYS = (
     "displaced",
     "metrics",
     "joint_names",
+    "walking",
     "steps",
 )
 """The plan file's keys, in the order they are written."""
 WALK_BOUND_KEYS = ("walk_bound", "walk_efficiency", "walk_efficiency_max")
 """Optional keys of ``metrics`` (`envmanip_tamp.plan.walk_bound`), written together when
 recorded, each a number or null; plans written before them load without them."""
+WALKING_METRIC_KEYS = ("footsteps", "execution_time_s")
+"""Optional keys of ``metrics`` of a plan with walking patterns (`docs/contract.md` section 3b)."""
 
 Waypoint = tuple[float, float, float]
 BasePath = tuple[Waypoint, ...]
@@ -112,15 +117,22 @@ class WalkStep:
     Attributes:
         pddl: the ground action, e.g. ``(walk q0 q1)``.
         path: base waypoints; straight interpolation between consecutive ones.
+        trajectory: with walking patterns, the whole-body joint vectors every
+            ``walking.dt``; empty without (the posture carries over the walk).
+        walking: the step's footsteps, ZMP and CoM, or None without walking patterns.
     """
 
     action: ClassVar[str] = "walk"
     pddl: str
     path: BasePath
+    trajectory: Trajectory = ()
+    walking: StepWalking | None = None
 
     def __post_init__(self) -> None:
         _set(self, "pddl", str(self.pddl))
         _set(self, "path", as_path(self.path))
+        _set(self, "trajectory", as_trajectory(self.trajectory, "walk.trajectory"))
+        _check_walking(self)
 
     @property
     def base_path(self) -> BasePath:
@@ -166,7 +178,10 @@ class DisplaceStep:
         to_pose: the object's pose after; JSON key ``to``.
         path: the robot's base waypoints while it moves the object.
         object_path: the object's waypoints, from ``from_pose`` to ``to_pose``.
-        trajectory: whole-body joint vectors along the motion.
+        trajectory: whole-body joint vectors along the motion: the holding posture (one
+            vector, held along the path) without walking patterns; with them, the walking
+            motion every ``walking.dt``, the arms in the holding posture.
+        walking: the step's footsteps, ZMP and CoM, or None without walking patterns.
     """
 
     action: ClassVar[str] = "displace"
@@ -177,10 +192,12 @@ class DisplaceStep:
     path: BasePath
     object_path: BasePath
     trajectory: Trajectory
+    walking: StepWalking | None = None
 
     def __post_init__(self) -> None:
         _set_moving(self)
         _set(self, "trajectory", as_trajectory(self.trajectory, "displace.trajectory"))
+        _check_walking(self)
 
     @property
     def base_path(self) -> BasePath:
@@ -242,6 +259,22 @@ class PushStep:
         return self.path
 
 
+def _check_walking(step: WalkStep | DisplaceStep) -> None:
+    """A step with walking fields has one trajectory vector per ``com`` row."""
+    walking = step.walking
+    if walking is None:
+        return
+    if not isinstance(walking, StepWalking):
+        raise ValueError(f"{step.action}.walking: expected StepWalking, got {type(walking).__name__}")  # noqa: TRY004 (readers catch ValueError)
+    if len(step.trajectory) != len(walking.com):
+        raise ValueError(f"{step.action}.trajectory: {len(step.trajectory)} joint vectors for "
+                         f"{len(walking.com)} walking samples (one every dt)")
+
+
+WALKING_STEPS = (WalkStep, DisplaceStep)
+"""The step kinds that get walking patterns (footsteps, ZMP, CoM) with ``--walking pattern``."""
+
+
 def _set_moving(step: DisplaceStep | PushStep) -> None:
     """Check and normalise the fields every step that moves an object has (named after the
     step's action in errors: ``displace.from``)."""
@@ -301,6 +334,10 @@ class Metrics:
         walk_efficiency_max: the worst single walk's walked length over its bound, walks
             whose bound is under `envmanip_tamp.plan.walk_bound.MIN_BOUND_M` left out;
             None if not recorded or no walk counts.
+        footsteps: the plan's footsteps (count); None without walking patterns.
+        execution_time_s: how long the robot takes to carry the plan out (s): walking by
+            the walking patterns, the whole-body motions at the robot's nominal joint speed;
+            None without walking patterns.
     """
 
     cost: float | None = None
@@ -312,8 +349,18 @@ class Metrics:
     walk_bound: float | None = None
     walk_efficiency: float | None = None
     walk_efficiency_max: float | None = None
+    footsteps: int | None = None
+    execution_time_s: float | None = None
 
     def __post_init__(self) -> None:
+        if self.footsteps is not None:
+            if isinstance(self.footsteps, bool) or int(self.footsteps) != self.footsteps or self.footsteps < 0:
+                raise ValueError(f"metrics.footsteps: expected a count >= 0, got {self.footsteps!r}")
+            _set(self, "footsteps", int(self.footsteps))
+        execution = _optional_finite(self.execution_time_s, "metrics.execution_time_s")
+        if execution is not None and execution < 0:
+            raise ValueError(f"metrics.execution_time_s: expected seconds >= 0, got {execution!r}")
+        _set(self, "execution_time_s", execution)
         for name in ("cost", "walk_distance", "workload"):
             _set(self, name, _optional_finite(getattr(self, name), f"metrics.{name}"))
         bound = _optional_finite(self.walk_bound, "metrics.walk_bound")
@@ -359,6 +406,8 @@ class Metrics:
                 self.walk_bound,
                 self.walk_efficiency,
                 self.walk_efficiency_max,
+                self.footsteps,
+                self.execution_time_s,
             )
         )
 
@@ -379,6 +428,8 @@ class Plan:
         displaced: each displaced object once per displacement, in order.
         metrics: what the run measured.
         joint_names: the order of the joint vectors of every trajectory.
+        walking: the walking patterns' sole, period and CoM height (`docs/contract.md`
+            section 3b), or None for a plan without walking patterns.
         steps: the steps, in execution order (empty unless solved).
     """
 
@@ -393,6 +444,7 @@ class Plan:
     displaced: tuple[str, ...] = ()
     metrics: Metrics = field(default_factory=Metrics)
     joint_names: tuple[str, ...] = ()
+    walking: WalkingSummary | None = None
     steps: tuple[Step, ...] = ()
 
     def __post_init__(self) -> None:
@@ -427,6 +479,13 @@ class Plan:
                         f"steps[{i}].trajectory: joint vectors of length {len(q)}, "
                         f"expected {len(self.joint_names)} (the joint_names)"
                     )
+        with_walking = [isinstance(s, WALKING_STEPS) and s.walking is not None for s in self.steps]
+        if self.walking is None and any(with_walking):
+            raise ValueError("walking: steps have walking fields but the plan has no 'walking'")
+        if self.walking is not None and not all(w for s, w in zip(self.steps, with_walking, strict=True)
+                                                if isinstance(s, WALKING_STEPS)):
+            raise ValueError("walking: every walk and displace step of a plan with 'walking' needs its "
+                             "walking fields")
         moved = tuple(displaced_objects(self.steps))
         if self.status == "solved" and moved != self.displaced:
             raise ValueError(

@@ -22,6 +22,7 @@ from envmanip_tamp.plan.model import (
     PLAN_KEYS,
     STATUSES,
     WALK_BOUND_KEYS,
+    WALKING_METRIC_KEYS,
     DisplaceStep,
     GraspStep,
     Metrics,
@@ -32,6 +33,7 @@ from envmanip_tamp.plan.model import (
     WalkStep,
     displaced_objects,
 )
+from envmanip_tamp.plan.walking_fields import SIDES, FootstepRecord, StepWalking, WalkingSummary
 from envmanip_tamp.world.shapes import wrap_angle
 from envmanip_tamp.world.yamlio import NAME_PATTERN, FieldReader, describe, is_finite_number
 
@@ -141,12 +143,90 @@ def _close(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool
     )
 
 
-def _read_walk(r: FieldReader, n_joints: int | None) -> Step | None:
-    r.check_keys((), ["action", "pddl", "path"])
-    pddl, path = _label(r, "pddl"), _path(r, "path")
-    if pddl is None or path is None:
+WALKING_STEP_KEYS = ("footsteps", "zmp", "com", "trajectory", "dt")
+"""The walking fields of a walk or displace step (`docs/contract.md` section 3b)."""
+_MISSING = object()
+
+
+def _rows(r: FieldReader, key: str, width: int, expected: str) -> tuple[tuple[float, ...], ...] | None:
+    items = _list(r, key, f"a list of rows {expected}")
+    if items is None:
         return None
-    return WalkStep(pddl, path)
+    out = []
+    for j, item in enumerate(items):
+        row = _numbers(r, f"{key}[{j}]", item, width, expected)
+        if row is None:
+            return None
+        out.append(row)
+    return tuple(out)
+
+
+def _footsteps(r: FieldReader) -> tuple[FootstepRecord, ...] | None:
+    expected = "{side: left|right, pose: [x, y, yaw], t: seconds >= 0}"
+    items = _list(r, "footsteps", f"a list of footsteps {expected}")
+    if items is None:
+        return None
+    out = []
+    for j, item in enumerate(items):
+        key = f"footsteps[{j}]"
+        if not isinstance(item, dict) or set(item) != {"side", "pose", "t"}:
+            r.add(key, f"not a footstep: {describe(item)}", expected)
+            return None
+        side, t = item["side"], item["t"]
+        if side not in SIDES:
+            r.add(f"{key}.side", f"unknown side {describe(side)}", "'left' or 'right'")
+            return None
+        pose = _numbers(r, f"{key}.pose", item["pose"], 3, "[x, y, yaw] of 3 finite numbers")
+        if pose is None:
+            return None
+        if not _is_number(t) or not is_finite_number(t) or t < 0:
+            r.add(f"{key}.t", f"not a time: {describe(t)}", "seconds >= 0")
+            return None
+        out.append(FootstepRecord(side, pose, float(t)))  # type: ignore[arg-type]
+    return tuple(out)
+
+
+def _walking_fields(r: FieldReader, n_joints: int | None, *, trajectory_required: bool):
+    """The step's trajectory and walking fields: ``(trajectory, walking)``, walking None for
+    a step without them; ``_MISSING`` after a problem. A step has all of them or none but
+    the trajectory."""
+    present = [k for k in ("footsteps", "zmp", "com", "dt") if k in r.data]
+    trajectory: object = ()
+    if "trajectory" in r.data or trajectory_required or present:
+        trajectory = _trajectory(r, "trajectory", n_joints)
+    if not present:
+        return (_MISSING, None) if trajectory is None else (trajectory, None)
+    missing = [k for k in ("footsteps", "zmp", "com", "dt") if k not in r.data]
+    if missing:
+        r.add(None, f"missing walking field(s) {', '.join(repr(k) for k in missing)}",
+              "all of footsteps, zmp, com, trajectory and dt, or none of them")
+        return _MISSING, None
+    footsteps = _footsteps(r)
+    zmp = _rows(r, "zmp", 3, "[t, x, y] of 3 finite numbers")
+    com = _rows(r, "com", 4, "[t, x, y, z] of 4 finite numbers")
+    dt = r.number("dt", positive=True)
+    if None in (footsteps, zmp, com, dt, trajectory):
+        return _MISSING, None
+    ok = True
+    if len(zmp) != len(com):  # type: ignore[arg-type]
+        r.add("zmp", f"{len(zmp)} rows but {len(com)} com rows", "one zmp and one com row every dt")  # type: ignore[arg-type]
+        ok = False
+    if len(trajectory) != len(com):  # type: ignore[arg-type]
+        r.add("trajectory", f"{len(trajectory)} joint vectors but {len(com)} com rows",  # type: ignore[arg-type]
+              "one joint vector every dt")
+        ok = False
+    if not ok:
+        return _MISSING, None
+    return trajectory, StepWalking(dt, footsteps, zmp, com)  # type: ignore[arg-type]
+
+
+def _read_walk(r: FieldReader, n_joints: int | None) -> Step | None:
+    r.check_keys((), ["action", "pddl", "path", *WALKING_STEP_KEYS])
+    pddl, path = _label(r, "pddl"), _path(r, "path")
+    trajectory, walking = _walking_fields(r, n_joints, trajectory_required=False)
+    if pddl is None or path is None or trajectory is _MISSING:
+        return None
+    return WalkStep(pddl, path, trajectory, walking)  # type: ignore[arg-type]
 
 
 def _read_grasp(r: FieldReader, n_joints: int | None) -> Step | None:
@@ -159,11 +239,13 @@ def _read_grasp(r: FieldReader, n_joints: int | None) -> Step | None:
 
 
 def _read_displace(r: FieldReader, n_joints: int | None) -> Step | None:
-    r.check_keys((), ["action", "pddl", "object", "from", "to", "path", "object_path", "trajectory"])
+    r.check_keys((), ["action", "pddl", "object", "from", "to", "path", "object_path", *WALKING_STEP_KEYS])
     pddl, obj = _label(r, "pddl"), _name(r, "object")
     start, end = _waypoint(r, "from"), _waypoint(r, "to")
     path, object_path = _path(r, "path"), _path(r, "object_path")
-    trajectory = _trajectory(r, "trajectory", n_joints)
+    trajectory, walking = _walking_fields(r, n_joints, trajectory_required=True)
+    if trajectory is _MISSING:
+        trajectory = None
     if object_path is not None and start is not None and not _close(object_path[0], start):
         r.add(
             "object_path",
@@ -178,7 +260,7 @@ def _read_displace(r: FieldReader, n_joints: int | None) -> Step | None:
         )
     if None in (pddl, obj, start, end, path, object_path, trajectory):
         return None
-    return DisplaceStep(pddl, obj, start, end, path, object_path, trajectory)  # type: ignore[arg-type]
+    return DisplaceStep(pddl, obj, start, end, path, object_path, trajectory, walking)  # type: ignore[arg-type]
 
 
 def _read_release(r: FieldReader, n_joints: int | None) -> Step | None:
@@ -240,7 +322,7 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
         return None
     r = reader.child("metrics", data)
     r.check_keys((), ["cost", "walk_distance", "workload", "planning_time_s", "sampler_calls",
-                      "sampler_successes", *WALK_BOUND_KEYS])
+                      "sampler_successes", *WALK_BOUND_KEYS, *WALKING_METRIC_KEYS])
     values: dict[str, float | None] = {}
     ok = True
     for key in ("cost", "walk_distance", "workload"):
@@ -270,6 +352,12 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
             continue
         walks[key] = r.number(key, minimum=0.0) if key == "walk_bound" else r.number(key, positive=True)
         ok = ok and walks[key] is not None
+    footsteps = r.data.get("footsteps")
+    if footsteps is not None and (isinstance(footsteps, bool) or not isinstance(footsteps, int) or footsteps < 0):
+        r.add("footsteps", f"not a count: {describe(footsteps)}", "an integer >= 0")
+        ok = False
+    execution = None if r.data.get("execution_time_s") is None else r.number("execution_time_s", minimum=0.0)
+    ok = ok and (execution is not None or r.data.get("execution_time_s") is None)
     if not ok or time is None or calls_data is None or successes is None:
         return None
     return Metrics(
@@ -280,6 +368,8 @@ def _read_metrics(reader: FieldReader, solved: bool) -> Metrics | None:
         sampler_calls=calls,
         sampler_successes=successes,
         **walks,
+        footsteps=footsteps,
+        execution_time_s=execution,
     )
 
 
@@ -411,6 +501,24 @@ def _read_plan_steps(reader: FieldReader, status: str | None, n_joints: int | No
     return steps
 
 
+def _read_walking(reader: FieldReader) -> WalkingSummary | None:
+    """The optional top-level ``walking``: ``sole`` [length, width], ``dt``, ``com_height``."""
+    data = reader.mapping("walking")
+    if data is None:
+        return None
+    r = reader.child("walking", data)
+    r.check_keys(("sole", "dt", "com_height"), ())
+    sole = _numbers(r, "sole", data.get("sole"), 2, "[length, width] of 2 numbers > 0 (m)") \
+        if "sole" in data else None
+    if sole is not None and min(sole) <= 0.0:
+        r.add("sole", f"non-positive size {list(sole)}", "[length, width] of 2 numbers > 0 (m)")
+        sole = None
+    dt, height = r.number("dt", positive=True), r.number("com_height", positive=True)
+    if sole is None or dt is None or height is None:
+        return None
+    return WalkingSummary(sole, dt, height)  # type: ignore[arg-type]
+
+
 def plan_from_json(text: str, source: str | Path = "<plan>") -> Plan:
     """Parse and validate a plan file's text; ``source`` names it in messages.
 
@@ -434,7 +542,16 @@ def plan_from_json(text: str, source: str | Path = "<plan>") -> Plan:
     metrics = _read_metrics(reader, solved)
     joint_names = _read_strings(reader, "joint_names", names=False, unique=True)
     n_joints = len(joint_names) if joint_names is not None else None
+    walking = _read_walking(reader) if "walking" in reader.data else None
     steps = _read_plan_steps(reader, status, n_joints, displaced)
+    if steps and not reader.problems:
+        with_fields = [s.walking is not None for s in steps if isinstance(s, (WalkStep, DisplaceStep))]
+        if walking is None and any(with_fields):
+            reader.add(None, "missing field 'walking'", "a top-level 'walking' in a plan whose steps have "
+                       "walking fields")
+        elif walking is not None and not all(with_fields):
+            reader.add("walking", "some walk or displace steps have no walking fields",
+                       "walking fields on every walk and displace step of a plan with 'walking'")
     reader.raise_if_problems()
     try:
         return Plan(
@@ -448,6 +565,7 @@ def plan_from_json(text: str, source: str | Path = "<plan>") -> Plan:
             displaced=displaced,  # type: ignore[arg-type]
             metrics=metrics,
             joint_names=joint_names,
+            walking=walking,
             steps=tuple(steps or ()),  # type: ignore[arg-type]
         )
     except ValueError as exc:  # a check above should have caught it first

@@ -38,10 +38,27 @@ def _points(points: tuple[tuple[float, ...], ...]) -> list[list[float]]:
     return [[_number(v) for v in p] for p in points]
 
 
+def _walking_to_dict(step: WalkStep | DisplaceStep) -> dict[str, Any]:
+    """The step's walking fields (`docs/contract.md` section 3b) in the contract's order, its
+    trajectory among them; only the trajectory (if any) for a step without walking."""
+    walking = step.walking
+    if walking is None:
+        return {"trajectory": _points(step.trajectory)} if step.trajectory else {}
+    return {
+        "footsteps": [{"side": f.side, "pose": [_number(v) for v in f.pose], "t": _number(f.t)}
+                      for f in walking.footsteps],
+        "zmp": _points(walking.zmp),
+        "com": _points(walking.com),
+        "trajectory": _points(step.trajectory),
+        "dt": _number(walking.dt),
+    }
+
+
 def _step_to_dict(step: Step) -> dict[str, Any]:
     out: dict[str, Any] = {"action": step.action, "pddl": step.pddl}
     if isinstance(step, WalkStep):
         out["path"] = _points(step.path)
+        out.update(_walking_to_dict(step))
     elif isinstance(step, GraspStep):
         out["object"] = step.object
         out["stance"] = [_number(v) for v in step.stance]
@@ -53,7 +70,7 @@ def _step_to_dict(step: Step) -> dict[str, Any]:
         out["path"] = _points(step.path)
         out["object_path"] = _points(step.object_path)
         if isinstance(step, DisplaceStep):
-            out["trajectory"] = _points(step.trajectory)
+            out.update(_walking_to_dict(step))
     elif isinstance(step, ReleaseStep):
         out["object"] = step.object
         out["trajectory"] = _points(step.trajectory)
@@ -91,10 +108,16 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         },
         "joint_names": list(plan.joint_names),
     }
+    if plan.walking is not None:  # absent without walking patterns (section 3b)
+        w = plan.walking
+        out["walking"] = {"sole": [_number(v) for v in w.sole], "dt": _number(w.dt),
+                          "com_height": _number(w.com_height)}
     if m.sampler_successes:  # absent when not recorded, so older plans write back unchanged
         out["metrics"]["sampler_successes"] = dict(m.sampler_successes)
     if any(getattr(m, key) is not None for key in WALK_BOUND_KEYS):  # likewise
         out["metrics"].update({key: _optional_number(getattr(m, key)) for key in WALK_BOUND_KEYS})
+    if m.footsteps is not None or m.execution_time_s is not None:  # with walking patterns only
+        out["metrics"].update({"footsteps": m.footsteps, "execution_time_s": _optional_number(m.execution_time_s)})
     if plan.solved:
         out["steps"] = [_step_to_dict(s) for s in plan.steps]
     return out

@@ -33,6 +33,8 @@ BADGE_FONT_PT = 6.5
 BADGE_RADIUS_PT = 5.5
 """About the radius (points) of a displacement's number badge; its arrow stops there."""
 FOOTPRINT_SPACING = 0.5
+FOOT_COLOURS = {"left": "#1f77b4", "right": "#d62728"}
+"""Footsteps of the left and right foot (`draw_footsteps`)."""
 """Distance (m) between the robot footprints drawn along walking paths."""
 LEGEND_ROW_IN = 0.16
 """Height (inches) of a legend row, to leave room for the legend beside a flat floor."""
@@ -208,6 +210,20 @@ def _draw_path(
             )
 
 
+def draw_footsteps(ax: Axes, scene: Scene, step: object) -> None:
+    """The sole plates of a walk or displace step's footsteps (`docs/contract.md` section 3b),
+    the left and right foot in `FOOT_COLOURS`; nothing for a step without them."""
+    walking = getattr(step, "walking", None)
+    params = scene.robot.walking
+    if walking is None or params is None:
+        return
+    length, width = params.foot_size
+    for footstep in walking.footsteps:
+        sole = Footprint.rectangle(Pose2D(*footstep.pose), length, width)
+        ax.add_patch(patch(sole, fill=True, fc=(*to_rgb(FOOT_COLOURS[footstep.side]), 0.25),
+                           ec=FOOT_COLOURS[footstep.side], lw=0.4, zorder=4))
+
+
 def _badge(ax: Axes, x: float, y: float, number: int, colour: tuple[float, float, float]) -> None:
     """The number of a displacement, in a circle at the object's new pose."""
     ax.text(
@@ -227,6 +243,7 @@ def _badge(ax: Axes, x: float, y: float, number: int, colour: tuple[float, float
 def draw_plan(ax: Axes, scene: Scene, plan: Plan, layout: LabelLayout, *, footprints: bool) -> None:
     number = 0
     for step in plan.steps:
+        draw_footsteps(ax, scene, step)
         if isinstance(step, WalkStep):
             _draw_path(ax, scene, step.path, layout, carrying=False, footprints=footprints)
         elif isinstance(step, GraspStep):

@@ -21,6 +21,7 @@ from envmanip_tamp.plan.model import Plan
 from envmanip_tamp.render.drawing import (
     FIXED_COLOUR,
     FLOOR_COLOUR,
+    FOOT_COLOURS,
     GOAL_COLOUR,
     LABEL_FONT_PT,
     LEGEND_ROW_IN,
@@ -134,6 +135,9 @@ def _legend_handles(scene: Scene, plan: Plan | None) -> list:
     handles.append(Patch(fc=(*to_rgb(GOAL_COLOUR), 0.25), ec=GOAL_COLOUR, lw=1.3, label="goal"))
     if plan is not None and plan.solved:
         handles.append(Line2D([], [], color=PATH_COLOUR, lw=1.5, label="walk"))
+        if plan.walking is not None:
+            for side, colour in FOOT_COLOURS.items():
+                handles.append(Patch(fc=(*to_rgb(colour), 0.25), ec=colour, lw=0.6, label=f"{side} footsteps"))
         if plan.displace_steps():
             handles.append(
                 Line2D([], [], color=PATH_COLOUR, lw=1.3, ls=(0, (4, 2)), label="walk while displacing")

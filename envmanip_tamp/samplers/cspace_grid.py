@@ -43,7 +43,7 @@ from envmanip_tamp.samplers.floor_raster import (
     rasterise,
     rectangle_kernel,
 )
-from envmanip_tamp.samplers.grid_labels import label_wrapped
+from envmanip_tamp.samplers.grid_labels import WrappedLabels, label_wrapped
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.shapes import Pose2D
 
@@ -76,7 +76,8 @@ class ConfigurationGrid:
         """Bytes held by the grid's arrays (its free cells and, once labelled, its labels)."""
         held = self.free.nbytes
         if "labels" in self._memo:
-            held += sum(a.nbytes for a in self._memo["labels"])
+            labels, roots = self._memo["labels"]
+            held += labels.nbytes + roots.nbytes
         return held
 
     def border_labels(self) -> set[int]:
@@ -85,8 +86,10 @@ class ConfigurationGrid:
         if "border" not in self._memo:
             labels, roots = self._raw_labels()
             west, east, south, north = self.open_sides
-            edges = [e for e, side in ((labels[:, 0, :], west), (labels[:, -1, :], east),
-                                       (labels[:, :, 0], south), (labels[:, :, -1], north)) if side]
+            _, wx, wy = labels.shape
+            edges = [labels.window(*cells) for cells, side in (((0, 1, 0, wy), west), ((wx - 1, wx, 0, wy), east),
+                                                              ((0, wx, 0, 1), south), ((0, wx, wy - 1, wy), north))
+                     if side]
             found = np.unique(np.concatenate([e.ravel() for e in edges])) if edges else np.zeros(0, np.int64)
             self._memo["border"] = {int(v) for v in np.unique(roots[found]) if v}
         return self._memo["border"]
@@ -101,24 +104,24 @@ class ConfigurationGrid:
         if "labels" not in self._memo:
             self._memo["labels"] = label_wrapped(self.free, deadline)
 
-    def _raw_labels(self) -> tuple[np.ndarray, np.ndarray]:
+    def _raw_labels(self) -> tuple[WrappedLabels, np.ndarray]:
         self.label()
         return self._memo["labels"]
 
     def components(self) -> np.ndarray:
         """Connected-component labels (0 = blocked), headings wrapping around."""
         labels, roots = self._raw_labels()
-        return roots[labels]
+        return roots[np.asarray(labels)]
 
     def labels_at(self, h: np.ndarray, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
         """The component labels of the cells ``(h, ix, iy)`` (index arrays; 0 = blocked)."""
         labels, roots = self._raw_labels()
-        return roots[labels[h, ix, iy]]
+        return roots[labels.at(h, ix, iy)]
 
     def label_of(self, pose: Pose2D) -> int:
         """The component label of the cell of ``pose`` (0 if blocked)."""
         labels, roots = self._raw_labels()
-        return int(roots[labels[self.spec.index_of(pose)]])
+        return int(roots[labels.at(*self.spec.index_of(pose))])
 
     def connected(self, a: Pose2D, b: Pose2D | Sequence[Pose2D]) -> bool:
         """True if cell(a) and (any of) cell(b) are free and connected."""
@@ -138,15 +141,20 @@ class ConfigurationGrid:
     def labels_in(self, cells: np.ndarray, offset: tuple[int, int] = (0, 0)) -> set[int]:
         """Component labels of the free cells in a cell mask: (nx, ny) for every heading, or
         (headings, nx, ny); with ``offset`` ``(i0, j0)``, a smaller mask whose first cell is
-        cell ``(i0, j0)`` (its cost is then the mask's size, not the grid's)."""
+        cell ``(i0, j0)``. The labels are read on the bounding box of the mask's cells only (its
+        cost is that box's, not the grid's)."""
         labels, roots = self._raw_labels()
-        if offset != (0, 0) or cells.shape[-2:] != labels.shape[1:]:
-            i0, j0 = offset
-            labels = labels[:, i0:i0 + cells.shape[-2], j0:j0 + cells.shape[-1]]
+        plane = cells if cells.ndim == 2 else cells.any(axis=0)
+        rows, cols = np.flatnonzero(plane.any(axis=1)), np.flatnonzero(plane.any(axis=0))
+        if not rows.size:
+            return set()
+        a0, a1, b0, b1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+        i0, j0 = offset
+        box = labels.window(i0 + a0, i0 + a1, j0 + b0, j0 + b1)
         if cells.ndim == 2:
-            found = np.unique(labels[:, cells])
+            found = np.unique(box[:, cells[a0:a1, b0:b1]])
         else:
-            found = np.unique(labels[cells])
+            found = np.unique(box[cells[:, a0:a1, b0:b1]])
         return {int(v) for v in np.unique(roots[found]) if v}
 
 

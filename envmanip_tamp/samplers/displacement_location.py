@@ -116,6 +116,7 @@ def search_displacement_location(
     plan_carry: Callable[[Pose2D, Pose2D], Sequence[Pose2D] | None] | None = None,
     planned_carries: int = 10,
     robot_radius: float = ROBOT_TURN_RADIUS,
+    posture_free: Callable[[Sequence[Pose2D]], bool] | None = None,
 ) -> Outcome[Displacement]:
     """Find the closest pose within range that keeps every corridor free.
 
@@ -143,6 +144,9 @@ def search_displacement_location(
             ``attempts`` bounds the candidates whose carrying motion is checked.
         robot_radius: how far (m) the robot's walking footprint reaches from its centre
             (`envmanip_tamp.world.se2.body_radius`): the carrying checks' spacing.
+        posture_free: whether the robot in its holding posture keeps its links clear of the
+            scene along a base path of the carry (in 3-D: a posture may lean out of the
+            walking footprint); None not to check.
 
     Candidates are visited in the order of `candidate_poses`; the first that passes every
     test is returned, so the result does not depend on the machine's speed (only a deadline
@@ -155,7 +159,7 @@ def search_displacement_location(
     checks = _CarryChecks(robot_free, object_free, shape.footprint_radius(), robot_radius)
     grip = relative(from_pose, stance)  # the robot in the object's frame, fixed while holding
     carrier = _Carrier(from_pose, stance, relative(stance, from_pose), checks, robot_radius, release_free,
-                       plan_carry, planned_carries)
+                       plan_carry, planned_carries, posture_free)
     rejected = {"corridor": 0, "collision": 0, "robot": 0, "carry": 0, "posture": 0}
     carried = 0
     for ring in candidate_rings(from_pose, range_m):
@@ -204,10 +208,15 @@ class _Carrier:
     def __init__(self, from_pose: Pose2D, stance: Pose2D, ungrip: Pose2D, checks: _CarryChecks,
                  robot_radius: float, release_free: Callable[[Pose2D], bool] | None,
                  plan_carry: Callable[[Pose2D, Pose2D], Sequence[Pose2D] | None] | None,
-                 planned_carries: int) -> None:
+                 planned_carries: int, posture_free: Callable[[Sequence[Pose2D]], bool] | None = None) -> None:
         self.from_pose, self.stance, self.ungrip, self.checks = from_pose, stance, ungrip, checks
         self.robot_radius, self.release_free = robot_radius, release_free
         self.plan_carry, self.planned_carries = plan_carry, planned_carries
+        self.posture_free = posture_free
+
+    def _clear(self, paths: tuple[list[Pose2D], list[Pose2D]]) -> bool:
+        """The carry's footprints, then the holding posture along it, are clear."""
+        return self.checks.clear(*paths) and (self.posture_free is None or self.posture_free(paths[0]))
 
     def _rigid(self, robot_path: list[Pose2D]) -> tuple[list[Pose2D], list[Pose2D]]:
         return robot_path, [compose(q, self.ungrip) for q in robot_path]
@@ -220,7 +229,7 @@ class _Carrier:
             paths = [self.stance, release], [self.from_pose, pose]
         else:  # turning: the rigid motion sampled densely, straight moves in between
             paths = self._rigid(interpolate(self.stance, release, self.robot_radius))
-        if not self.checks.clear(*paths):
+        if not self._clear(paths):
             return self._planned(release)
         if self.release_free is not None and not self.release_free(release):
             return "posture"
@@ -242,7 +251,7 @@ class _Carrier:
         robot_path = [q for a, b in itertools.pairwise(planned) for q in interpolate(a, b, self.robot_radius)[:-1]]
         robot_path.append(planned[-1])
         paths = self._rigid(robot_path)
-        if not self.checks.clear(*paths):
+        if not self._clear(paths):
             return "carry"
         return paths
 

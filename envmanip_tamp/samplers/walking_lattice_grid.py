@@ -21,7 +21,9 @@ object's geometry. The result is `build_grid`'s conservative grid of that arrang
 cell (a test holds them equal), for a window of the floor at the cost of the window.
 
 Memory: the base counts are int16, (headings / 2) x nx x ny: 13 MB for a 10 m x 8 m floor at
-2 cm and 64 bins, 96 MB for 30 m x 20 m.
+2 cm and 64 bins, 96 MB for 30 m x 20 m, 384 MB for 60 m x 40 m. A grid of an arrangement is
+made `GRID_CHUNK` heading bins at a time: besides the grid itself (one byte a cell and bin),
+only one chunk of counts is held.
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ from envmanip_tamp.world.footprint import Footprint
 
 Window = tuple[int, int, int, int]
 """A cell range ``(i0, i1, j0, j1)``: cells ``i0 <= ix < i1``, ``j0 <= iy < j1``."""
+
+GRID_CHUNK = 4
+"""Heading bins of counts made at a time by `IncrementalGrid.grid`."""
 
 MAX_PATCH_BYTES = 256_000_000
 """Bytes of object contributions memoised per grid (one is 0.1-0.8 MB at 2 cm and 32 bins), the
@@ -155,7 +160,8 @@ class IncrementalGrid:
             self._patch_bytes -= old.counts.nbytes
         return patch
 
-    def _apply(self, counts: np.ndarray, window: Window, fp: Footprint, sign: int) -> None:
+    def _apply(self, counts: np.ndarray, window: Window, fp: Footprint, sign: int,
+               bins: tuple[int, int] | None = None) -> None:
         patch = self._patch(fp)
         i0, i1, j0, j1 = window
         a0, b0 = max(patch.i0, i0), max(patch.j0, j0)
@@ -163,28 +169,32 @@ class IncrementalGrid:
         b1 = min(patch.j0 + patch.counts.shape[2], j1)
         if a0 >= a1 or b0 >= b1:
             return
-        piece = patch.counts[:, a0 - patch.i0:a1 - patch.i0, b0 - patch.j0:b1 - patch.j0]
+        h0, h1 = bins if bins is not None else (0, self.bins)
+        piece = patch.counts[h0:h1, a0 - patch.i0:a1 - patch.i0, b0 - patch.j0:b1 - patch.j0]
         view = counts[:, a0 - i0:a1 - i0, b0 - j0:b1 - j0]
         if sign > 0:
             view += piece
         else:
             view -= piece
 
-    def counts(self, present: Mapping[str, Footprint], window: Window | None = None) -> np.ndarray:
+    def counts(self, present: Mapping[str, Footprint], window: Window | None = None,
+               bins: tuple[int, int] | None = None) -> np.ndarray:
         """The counts (bins, wx, wy) of ``window`` (default the whole floor) with the fixed
-        geometry and exactly the movable objects ``present`` (name -> footprint where it stands)."""
+        geometry and exactly the movable objects ``present`` (name -> footprint where it stands);
+        with ``bins`` ``(h0, h1)``, of the heading bins ``h0 <= h < h1`` only."""
         nx, ny = self.spec.shape
         i0, i1, j0, j1 = window if window is not None else (0, nx, 0, ny)
         i0, i1, j0, j1 = max(i0, 0), min(i1, nx), max(j0, 0), min(j1, ny)
-        counts = self.base[:, i0:i1, j0:j1].copy()
+        h0, h1 = bins if bins is not None else (0, self.bins)
+        counts = self.base[h0:h1, i0:i1, j0:j1].copy()
         w = (i0, i1, j0, j1)
         for name, key in self.base_movable.items():
             fp = present.get(name)
             if fp is None or geometry_key(fp) != key:
-                self._apply(counts, w, self._base_footprints[name], -1)
+                self._apply(counts, w, self._base_footprints[name], -1, (h0, h1))
         for name, fp in present.items():
             if self.base_movable.get(name) != geometry_key(fp):
-                self._apply(counts, w, fp, +1)
+                self._apply(counts, w, fp, +1, (h0, h1))
         return counts
 
     def grid(self, present: Mapping[str, Footprint], window: Window | None = None) -> ConfigurationGrid:
@@ -194,8 +204,12 @@ class IncrementalGrid:
         nx, ny = spec.shape
         i0, i1, j0, j1 = window if window is not None else (0, nx, 0, ny)
         i0, i1, j0, j1 = max(i0, 0), min(i1, nx), max(j0, 0), min(j1, ny)
-        free_half = self.counts(present, (i0, i1, j0, j1)) <= 0
-        free = np.concatenate([free_half, free_half]) if self.bins < spec.headings else free_half
+        free = np.empty((spec.headings, i1 - i0, j1 - j0), dtype=bool)
+        for h0 in range(0, self.bins, GRID_CHUNK):  # one chunk of counts at a time
+            h1 = min(h0 + GRID_CHUNK, self.bins)
+            np.less_equal(self.counts(present, (i0, i1, j0, j1), (h0, h1)), 0, out=free[h0:h1])
+        if self.bins < spec.headings:
+            free[self.bins:] = free[:self.bins]
         if (i0, i1, j0, j1) == (0, nx, 0, ny):
             return ConfigurationGrid(spec, free, "conservative", self.clearance)
         wx, wy = i1 - i0, j1 - j0

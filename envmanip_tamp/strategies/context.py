@@ -3,7 +3,6 @@ random generator and sampler statistics, passed explicitly to the strategies."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -19,7 +18,6 @@ from envmanip_tamp.samplers.walking_cache import WalkingCache
 from envmanip_tamp.samplers.walking_world import FclWalkingWorld
 from envmanip_tamp.symbolic.model import Domain
 from envmanip_tamp.world.scene import Scene
-from envmanip_tamp.world.shapes import Pose2D
 
 
 @dataclass
@@ -42,6 +40,8 @@ class PlanningContext:
         check_plan: validates a refinement as `envmanip validate` would (the first
             violation, or None); a strategy that gets a violation tries something else
             rather than report a plan the planner would reject.
+        walking_mode: ``pattern`` (every walk kept is certified to have footsteps,
+            `envmanip_tamp.strategies.walking_patterns`) or ``none`` (base paths only).
     """
 
     scene: Scene
@@ -56,11 +56,13 @@ class PlanningContext:
     domain: Domain | None = None
     check_plan: Callable[[object], object | None] | None = None
     walk_planner: str = "lattice"
+    walking_mode: str = "none"
 
     @classmethod
     def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None, domain: Domain | None = None,
               progress=None, walk_planner: str = "lattice",
-              validator: Callable[[object, PinocchioRobot], object | None] | None = None) -> PlanningContext:
+              validator: Callable[[object, PinocchioRobot], object | None] | None = None,
+              walking_mode: str = "none") -> PlanningContext:
         """The context of a run on ``scene``. ``validator(refinement, robot)``: the first
         violation of the plan a refinement makes, or None (it becomes `check_plan`)."""
         robot = PinocchioRobot(scene.robot)
@@ -68,7 +70,8 @@ class PlanningContext:
         check_plan = None if validator is None else (lambda refinement: validator(refinement, robot))
         return cls(scene, robot, collision, None, FclWalkingWorld(collision),
                    WalkingCache(), area or load_or_build(robot, progress=progress),
-                   np.random.default_rng(seed), domain=domain, check_plan=check_plan, walk_planner=walk_planner)
+                   np.random.default_rng(seed), domain=domain, check_plan=check_plan, walk_planner=walk_planner,
+                   walking_mode=walking_mode)
 
     @property
     def bullet(self) -> PyBulletWorld:
@@ -92,18 +95,3 @@ class PlanningContext:
         excepted: the hands touch it) and the robot itself."""
         ignore = (handled,) if handled else ()
         return self.collision.robot_collisions(q, ignore=ignore) or self.self_collisions(q)
-
-
-def move_configuration(q: np.ndarray, source: Pose2D, target: Pose2D) -> np.ndarray:
-    """A configuration whose base stood at floor pose ``source``, carried rigidly (on the
-    floor) to ``target``: the same joints, the free-flyer moved by the same transform."""
-    dyaw = target.yaw - source.yaw
-    c, s = math.cos(dyaw), math.sin(dyaw)
-    out = np.array(q, dtype=float)
-    dx, dy = q[0] - source.x, q[1] - source.y
-    out[0] = target.x + c * dx - s * dy
-    out[1] = target.y + s * dx + c * dy
-    hz, hw = math.sin(dyaw / 2.0), math.cos(dyaw / 2.0)
-    x, y, z, w = q[3:7]
-    out[3:7] = (hw * x - hz * y, hw * y + hz * x, hw * z + hz * w, hw * w - hz * z)
-    return out

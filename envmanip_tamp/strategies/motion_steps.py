@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from envmanip_tamp.backends.pinocchio_robot import move_configuration
 from envmanip_tamp.samplers.base import TIME_LIMIT, Budget, Failure, Outcome, past
 from envmanip_tamp.samplers.carry_path import carrying_body, plan_carry_path
 from envmanip_tamp.samplers.displacement_location import (
@@ -34,7 +35,9 @@ from envmanip_tamp.samplers.walking_path import (
 from envmanip_tamp.samplers.walking_world import WalkingValidity
 from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
 from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequence
-from envmanip_tamp.strategies.context import PlanningContext, move_configuration
+from envmanip_tamp.strategies.context import PlanningContext
+from envmanip_tamp.strategies.walking_patterns import certify_footsteps
+from envmanip_tamp.validation.base import HELD_REACH
 from envmanip_tamp.world.se2 import Pose2D, body_radius, compose, relative, wrap_angle
 
 # Every search below stops on a count (candidates, attempts, validity checks), which makes a
@@ -74,24 +77,32 @@ def fmt_pose(pose: Pose2D) -> str:
 
 
 def walk_to(ctx: PlanningContext, start: Pose2D, goal: Pose2D | GoalRegion, *, exact: Pose2D | None = None,
-          ignore: Sequence[str] = (), deadline: float | None = None) -> Outcome[WalkingPath]:
+          ignore: Sequence[str] = (), deadline: float | None = None, footsteps: bool = True
+          ) -> Outcome[WalkingPath]:
     """A walking path; with ``exact``, ending exactly there (a last straight step).
-    ``deadline``: the run's (``time.perf_counter()``), or None."""
+    ``deadline``: the run's (``time.perf_counter()``), or None. ``footsteps``: with walking
+    patterns, the path must have footsteps (`envmanip_tamp.strategies.walking_patterns`);
+    False for a walk that only probes the floor (it never becomes a step)."""
     if past(deadline):
         return out_of_time("before a walk")
     region = goal if isinstance(goal, GoalRegion) else GoalRegion.around(goal, ARRIVAL, 0.05)
     out = ctx.stats.call("walking-path", sample_walking_path, ctx.walking, start, region, rng=ctx.rng,
                          ignore=tuple(ignore), cache=ctx.cache, budget=WALK_BUDGET.until(deadline),
                          planner=ctx.walk_planner)
-    if not out.ok or exact is None:
+    if not out.ok:
         return out
-    waypoints = np.vstack([out.value.as_array(), [exact.as_tuple()]])
-    path = WalkingPath.from_array(waypoints)
-    bad = check_path(path, lambda x, y, t: not ctx.collision.footprint_collides(Pose2D(x, y, t), ignore=ignore),
-                     radius_m=body_radius(ctx.scene.robot.footprint))
-    if bad is not None:
-        return Outcome.fail(Failure.COLLISION, "the last step onto the stance collides")
-    return Outcome.success(path)
+    path = out.value
+    if exact is not None:
+        path = WalkingPath.from_array(np.vstack([out.value.as_array(), [exact.as_tuple()]]))
+        bad = check_path(path, lambda x, y, t: not ctx.collision.footprint_collides(Pose2D(x, y, t), ignore=ignore),
+                         radius_m=body_radius(ctx.scene.robot.footprint))
+        if bad is not None:
+            return Outcome.fail(Failure.COLLISION, "the last step onto the stance collides")
+    if footsteps:
+        certified = certify_footsteps(ctx, path.as_array(), ignore=ignore)
+        if certified is not None and not certified.ok:
+            return Outcome.fail(certified.failure, certified.detail)
+    return out if path is out.value else Outcome.success(path)
 
 
 def heading_towards(path: WalkingPath, near: Pose2D) -> float:
@@ -152,15 +163,20 @@ def release_at(ctx: PlanningContext, name: str, grasp_q: np.ndarray, stance: Pos
 
 
 def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, a: Pose2D,
-                b: Pose2D, *, deadline: float | None = None) -> list[Pose2D] | None:
+                b: Pose2D, *, deadline: float | None = None, held: np.ndarray | None = None) -> list[Pose2D] | None:
     """A base path from ``a`` to ``b`` along which the robot holding ``name`` (which stood
     at ``source`` when grasped from ``stance``) and the object both stay clear
     (`envmanip_tamp.samplers.carry_path.plan_carry_path`); None if none is found (or before
-    ``deadline``)."""
+    ``deadline``). ``held``: the holding configuration at ``stance`` (pinocchio's, length
+    nq): the robot's floor silhouette in it joins the carried body (the displacement search
+    certifies the path in 3-D, `held_posture_clear`)."""
     if past(deadline):
         return None
     ungrip = relative(stance, source)
     robot_free = WalkingValidity(ctx.walking, (name,), cache=ctx.cache)  # the clearance field decides most
+    silhouette = None
+    if held is not None:
+        silhouette = relative_points(stance, ctx.collision.robot_silhouette(held))
 
     def valid(x: float, y: float, t: float) -> bool:
         return (robot_free(x, y, t)
@@ -172,9 +188,37 @@ def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, 
     (lo_x, lo_y), (hi_x, hi_y) = ctx.scene.bounds
     box = ((max(lo_x, min(a.x, b.x) - reach), max(lo_y, min(a.y, b.y) - reach)),
            (min(hi_x, max(a.x, b.x) + reach), min(hi_y, max(a.y, b.y) + reach)))
-    body = carrying_body(ctx.scene.robot.footprint, ctx.scene.movable_named(name).type.shape, ungrip)
-    return plan_carry_path(ctx.walking.obstacle_footprints(ignore=(name,)), ctx.scene.bounds, body, a, b, box,
+    body = carrying_body(ctx.scene.robot.footprint, ctx.scene.movable_named(name).type.shape, ungrip, silhouette)
+    path = plan_carry_path(ctx.walking.obstacle_footprints(ignore=(name,)), ctx.scene.bounds, body, a, b, box,
                            valid, deadline=deadline)
+    if path is not None:
+        certified = certify_footsteps(ctx, np.array([p.as_tuple() for p in path]), carried=(name, ungrip))
+        if certified is not None and not certified.ok:
+            return None
+    return path
+
+
+def relative_points(frame: Pose2D, points: np.ndarray) -> np.ndarray:
+    """World floor points (M, 2; m) in the frame of floor pose ``frame``."""
+    c, s = math.cos(frame.yaw), math.sin(frame.yaw)
+    d = np.asarray(points, dtype=float) - (frame.x, frame.y)
+    return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+
+
+def held_posture_clear(ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D,
+                       path: Sequence[Pose2D]) -> bool:
+    """Whether the robot in the holding configuration ``held`` (at ``stance``) keeps its links
+    clear of the scene (``name`` left out) at every pose of ``path`` densified as the
+    validator densifies a displace step's base path (`envmanip_tamp.validation.balance.
+    BodyChecks.held_along`)."""
+    from envmanip_tamp.world.se2 import densify
+
+    points = np.array([p.as_tuple() for p in path], dtype=float)
+    for pose in densify(points, radius_m=HELD_REACH):
+        q = move_configuration(held, stance, Pose2D(*map(float, pose)))
+        if ctx.collision.robot_collisions(q, ignore=(name,)):
+            return False
+    return True
 
 
 def near(a: Pose2D, b: Pose2D) -> bool:

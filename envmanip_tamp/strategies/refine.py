@@ -55,6 +55,7 @@ from envmanip_tamp.strategies.motion_steps import (
     STRAIGHT_STANCE_BUDGET,
     fmt_pose,
     heading_towards,
+    held_posture_clear,
     near,
     out_of_time,
     plan_carry,
@@ -98,7 +99,7 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
     remaining = list(route)
     for name in route:
         obj = scene.movable_named(name)
-        rest = walk_to(ctx, here, goal, ignore=remaining, deadline=deadline)
+        rest = walk_to(ctx, here, goal, ignore=remaining, deadline=deadline, footsteps=False)
         if not rest.ok:
             return Outcome.fail(rest.failure, f"no walk to the goal even with {', '.join(remaining)} moved: "
                                               f"{rest.detail}")
@@ -130,8 +131,9 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
             robot_free=lambda p, n=name: not ctx.collision.footprint_collides(p, ignore=(n,)),
             corridors=[corridor], budget=DISPLACEMENT_BUDGET.until(deadline), release_free=can_release,
             robot_radius=body_radius(ctx.scene.robot.footprint),
-            plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose: plan_carry(ctx, n, src, st, a, b,
-                                                                                    deadline=deadline))
+            plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose, q=grasp_q: plan_carry(
+                ctx, n, src, st, a, b, deadline=deadline, held=q),
+            posture_free=lambda path, n=name, st=s.pose, q=grasp_q: held_posture_clear(ctx, n, q, st, path))
         if not displacement.ok:
             return Outcome.fail(displacement.failure, f"displacement of {name}: {displacement.detail}")
         d = displacement.value

@@ -38,6 +38,7 @@ from envmanip_tamp.strategies.motion_steps import (
     STRAIGHT_MOTION_BUDGET,
     STRAIGHT_STANCE_BUDGET,
     heading_towards,
+    held_posture_clear,
     near,
     plan_carry,
     reach_at,
@@ -174,7 +175,7 @@ class StreamWorld:
             key = (start.as_tuple(), ignore, poses)
             if key not in self._goal_walks:
                 out = walk_to(self.ctx, start, GoalRegion.of_goal(self.ctx.scene.goal), ignore=ignore,
-                            deadline=self.deadline)
+                              deadline=self.deadline, footsteps=False)
                 self._goal_walks[key] = out.value if out.ok else None
             if self._goal_walks[key] is not None:
                 return self._goal_walks[key]
@@ -321,7 +322,9 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
             robot_free=lambda p: not ctx.collision.footprint_collides(p, ignore=(obj,)),
             corridors=corridors, budget=DISPLACEMENT_BUDGET.until(world.deadline), release_free=can_release,
             robot_radius=body_radius(ctx.scene.robot.footprint),
-            plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline),
+            plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline,
+                                               held=grasp_q),
+            posture_free=lambda path: held_posture_clear(ctx, obj, grasp_q, conf.pose, path),
             planned_carries=PLANNED_CARRIES * (1 + attempt))
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)

@@ -32,6 +32,8 @@ Arc weights, one per cost criterion of `envmanip_tamp.symbolic.costs.COSTS`:
 * ``workload``: the workload (kg) of the arc's head object (0 for ``goal``), plus
   `TIE_BREAK` x distance.
 * ``objects``: 1 for each object node entered (0 for ``goal``), plus `TIE_BREAK` x distance.
+* ``time``: `WALK_SECONDS_PER_M` x distance, plus `MANIPULATION_SECONDS` for each object node
+  entered: the domain's execution-time estimate.
 
 `routes` enumerates simple paths ``start`` -> ``goal`` in nondecreasing cost
 (`envmanip_tamp.strategies.task_graph_routes.RouteSearch`: a best-first search over partial
@@ -95,6 +97,11 @@ farthest partner (plus 1 m); partners it has not reached by then are searched fo
 without a limit (the distances are exact either way)."""
 TIE_BREAK = 1e-3
 """Weight per metre of walking distance in the ``workload`` and ``objects`` arc costs."""
+WALK_SECONDS_PER_M = 4.0
+"""The ``time`` arc weight per metre walked (s/m): the estimate of ``domains/envmanip.pddl``."""
+MANIPULATION_SECONDS = 8.0
+"""The ``time`` arc weight of displacing the arc's head object (s): its reach and release
+motions, the domain's estimate (its carry is not known before refinement)."""
 ARC_COSTS = tuple(COSTS)
 """The cost criteria each arc carries a weight for (edge attributes of the same name)."""
 
@@ -203,6 +210,7 @@ def _arcs(nodes: tuple[str, ...], pairs: set[tuple[int, int]], walk: np.ndarray,
                 distance=d,
                 workload=workload.get(head, 0.0) + TIE_BREAK * d,
                 objects=(0.0 if head == GOAL else 1.0) + TIE_BREAK * d,
+                time=WALK_SECONDS_PER_M * d + (0.0 if head == GOAL else MANIPULATION_SECONDS),
             )
     return graph
 

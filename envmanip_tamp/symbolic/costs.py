@@ -5,6 +5,7 @@ Per the header of ``domains/envmanip.pddl``:
 - ``distance``: walk-distance (m)
 - ``workload``: workload (kg), then walk-distance to break ties
 - ``objects``: displacements (count), then walk-distance to break ties
+- ``time``: execution-time (s; the domain's estimate while planning), then walk-distance
 
 A criterion maps a :class:`~envmanip_tamp.symbolic.successors.GroundAction` to the tuple of
 its increments of those fluents, the cost vector the searches add and compare
@@ -56,6 +57,8 @@ COSTS: Mapping[str, CostCriterion] = MappingProxyType({
                       "workload (kg, mass x manipulation factor), then walking distance"),
         CostCriterion("objects", ("displacements", "walk-distance"),
                       "number of displaced objects, then walking distance"),
+        CostCriterion("time", ("execution-time", "walk-distance"),
+                      "execution time (s; the plan's walking patterns and motions), then walking distance"),
     )
 })
 

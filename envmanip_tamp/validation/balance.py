@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
-from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot, polygon_margin
+from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot, move_configuration, polygon_margin
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, ReleaseStep
 from envmanip_tamp.samplers.whole_body_ik import grasp_targets
@@ -23,13 +23,15 @@ from envmanip_tamp.validation.base import (
     FOOT_TILT,
     FOOT_TOLERANCE,
     GRASP_TOLERANCE,
+    HELD_REACH,
     LIMIT_TOLERANCE,
     MIN_MARGIN,
     Violation,
     as_pose,
+    fmt,
 )
 from envmanip_tamp.world.scene import Scene
-from envmanip_tamp.world.se2 import Pose2D
+from envmanip_tamp.world.se2 import Pose2D, densify
 
 
 def _quaternion(rotation: np.ndarray) -> np.ndarray:
@@ -139,12 +141,31 @@ class BodyChecks:
         hits = self.fcl.robot_collisions(q, ignore=(handled,))
         if hits:
             return Violation(i, "collision", f"vector {k}: the robot touches {', '.join(hits)}")
-        pairs = self._self_collisions(q)
+        pairs = self.self_collisions(q)
         if pairs:
             return Violation(i, "self_collision", f"vector {k}: {pairs}")
         return None
 
-    def _self_collisions(self, q: np.ndarray) -> str:
+    def held_along(self, i: int, step: DisplaceStep) -> Violation | None:
+        """[``collision``] the robot in the displace step's holding posture (its last
+        trajectory vector, standing at the path's first pose) keeps its links off the scene
+        (the moved object left out) at every pose of its base path, densified for a body
+        reaching `HELD_REACH` (m): a holding posture may lean out of the walking footprint."""
+        if not step.trajectory or len(step.trajectory[-1]) != len(self.robot.joint_names):
+            return None  # the ``trajectory`` check reports it
+        start = as_pose(step.path[0])
+        held = Stance(self.robot, start).configuration(np.clip(np.asarray(step.trajectory[-1], dtype=float),
+                                                               self.lower, self.upper))
+        for pose in densify(np.asarray(step.path, dtype=float), radius_m=HELD_REACH):
+            q = move_configuration(held, start, Pose2D(*map(float, pose)))
+            hits = self.fcl.robot_collisions(q, ignore=(step.object,))
+            if hits:
+                return Violation(i, "collision", f"holding {step.object}, the robot at {fmt(pose)} touches "
+                                 f"{', '.join(hits)}")
+        return None
+
+    def self_collisions(self, q: np.ndarray) -> str:
+        """The robot's self-collision pairs at configuration ``q`` ('' for none; PyBullet)."""
         if self.bullet is None:
             self.bullet = PyBulletWorld(self.scene)
         self.bullet.set_robot_base_transform(q[:3], q[3:7])

@@ -12,7 +12,7 @@ from envmanip_tamp.world.se2 import CHECK_STEP, Pose2D, relative, wrap_angle
 from envmanip_tamp.world.shapes import Box
 
 __all__ = [
-    "CHECKS", "CHECK_STEP", "FOOT_TILT", "FOOT_TOLERANCE", "GRASP_TOLERANCE", "HELD_TOLERANCE",
+    "CHECKS", "CHECK_STEP", "FOOT_TILT", "FOOT_TOLERANCE", "GRASP_TOLERANCE", "HELD_REACH", "HELD_TOLERANCE",
     "HELD_YAW_TOLERANCE", "LIMIT_TOLERANCE", "MIN_MARGIN", "START_TOLERANCE",
     "START_YAW_TOLERANCE", "Violation", "as_pose", "fmt", "near", "object_radius", "relative_to",
 ]
@@ -33,6 +33,10 @@ FOOT_TOLERANCE = 2e-3
 """How far (m) the left sole may be from its stance pose once the right one is on it."""
 FOOT_TILT = 2e-3
 """How much (rad) the left sole may be turned from its stance pose."""
+HELD_REACH = 0.6
+"""How far (m) from the base a holding posture's links are taken to reach when a displace
+step's base path is densified for the 3-D check of the robot in that posture (the planner's
+`envmanip_tamp.strategies.motion_steps.held_posture_clear` densifies alike)."""
 GRASP_TOLERANCE = 0.01
 """How far (m) each hand may be from its grasp point at the end of a grasp."""
 
@@ -41,7 +45,7 @@ CHECKS = (
     "object_path", "object_collision", "held_rigid", "range", "trajectory", "joint_limit",
     "feet", "balance", "collision", "self_collision", "grasp_point", "goal", "displaced",
     "push_contact", "push_direction", "joint_continuity", "joint_jump_between_steps",
-    "carried_object_collision",
+    "carried_object_collision", "walking_fields", "footsteps", "zmp", "sole_tracking", "com_tracking",
 )
 """The names a `Violation.check` takes (see `envmanip_tamp.validation`)."""
 

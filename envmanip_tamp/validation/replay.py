@@ -4,6 +4,7 @@ pose, what it holds), the checks of each step kind in order, and `validate_plan`
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
@@ -21,6 +22,7 @@ from envmanip_tamp.validation import continuity, paths
 from envmanip_tamp.validation.balance import BodyChecks
 from envmanip_tamp.validation.base import Violation, as_pose, fmt, near
 from envmanip_tamp.validation.carried import Carry, carried_path, grasped
+from envmanip_tamp.validation.walking import check_walking
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.se2 import wrap_angle
 
@@ -90,6 +92,22 @@ class _Replay:
             return Violation(i, "holding", f"walks holding {self.held}")
         found = paths.base_path(self.fcl, self.scene, i, step.path, ())
         self.here = step.path[-1]
+        if found is None and (step.trajectory or step.walking is not None):
+            found = self._walking(i, step)
+        return found
+
+    def _walking(self, i: int, step: WalkStep | DisplaceStep) -> Violation | None:
+        """A walk or displace step's walking fields and trajectory (`walking.check_walking`),
+        continuous with the steps around it [``joint_jump_between_steps``, ``joint_continuity``]."""
+        if step.walking is None:
+            return Violation(i, "walking_fields", f"a {step.action} step with a trajectory but no "
+                             "walking fields (footsteps, zmp, com, dt)")
+        found = self._between(i, step)
+        if found is None:
+            found = check_walking(self.body, self.plan, i, step, self.poses)
+        if found is None:
+            found = continuity.inside_step(i, step.trajectory, self.robot.joint_names)
+        self.posture = (i, step.trajectory[-1])
         return found
 
     def _grasp(self, i: int, step: GraspStep) -> Violation | None:
@@ -148,12 +166,15 @@ class _Replay:
         found = self._moved_from(i, step)
         if found is not None:
             return found
+        last = (lambda: self._walking(i, step)) if step.walking is not None else (
+            lambda: self._trajectory(i, step, step.path[0], name))
+        held = (lambda: None) if step.walking is not None else (lambda: self.body.held_along(i, step))
         checks = (lambda: self._between(i, step),
                   lambda: paths.base_path(self.fcl, self.scene, i, step.path, (name,)),
-                  lambda: self._carried(i, step),
+                  lambda: self._carried(i, step), held,
                   lambda: paths.object_path(self.fcl, self.scene, i, step),
                   lambda: paths.rigid(i, step), lambda: paths.within_range(self.scene, i, step),
-                  lambda: self._trajectory(i, step, step.path[0], name))
+                  last)
         found = next((v for v in (check() for check in checks) if v is not None), None)
         self._moved(step)
         return found
@@ -162,6 +183,8 @@ class _Replay:
         """[``carried_object_collision``] the object in the hands, in 3-D, along the step."""
         if self.carry is None or self.carry.object != step.object:
             return None
+        if step.walking is not None:  # the held posture: the arms keep it while the legs walk
+            step = replace(step, trajectory=step.trajectory[-1:], walking=None)
         return carried_path(self.body, i, step, self.carry)
 
     def _push(self, i: int, step: PushStep) -> Violation | None:

@@ -7,7 +7,8 @@ sequence is valid), so a validator can report it and a test can make each check 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 
 from envmanip_tamp.walking.steps import (
     LIMIT_TOLERANCE,
@@ -19,6 +20,8 @@ from envmanip_tamp.walking.steps import (
     sole_footprint,
     step_violation,
 )
+from envmanip_tamp.world.footprint import Footprint, separation
+from envmanip_tamp.world.shapes import Pose2D
 from envmanip_tamp.world.walking_params import WalkingParameters
 
 STANCE_TOLERANCE = 1e-6
@@ -60,4 +63,28 @@ def check_footsteps(footsteps: Sequence[Footstep], start: Feet, stance: Feet,
         if not same_pose(final, wanted, STANCE_TOLERANCE):
             return (f"the {side} foot ends at ({final.x:.3f}, {final.y:.3f}, {final.yaw:.3f}), "
                     f"not on the stance ({wanted.x:.3f}, {wanted.y:.3f}, {wanted.yaw:.3f})")
+    return None
+
+
+def implied_base(sole: Pose2D, side: str, params: WalkingParameters) -> Pose2D:
+    """The base pose (m, m, rad) whose stance puts the ``side`` sole at ``sole``: the inverse
+    of :func:`~envmanip_tamp.walking.steps.sole_pose`."""
+    dy = params.foot_separation / 2.0 if side == "left" else -params.foot_separation / 2.0
+    c, s = math.cos(sole.yaw), math.sin(sole.yaw)
+    return Pose2D(sole.x - c * params.sole_forward + s * dy, sole.y - s * params.sole_forward - c * dy, sole.yaw)
+
+
+def carried_clear(footsteps: Sequence[Footstep], params: WalkingParameters,
+                  carried_at: Callable[[Pose2D], Footprint]) -> str | None:
+    """The first footstep whose sole plate overlaps the carried object, or ``None``.
+
+    ``carried_at(base)``: the object's floor footprint when the robot's base stands at
+    ``base``. The object moves rigidly with the base; at each footstep it is placed for the
+    base that footstep's stance implies (:func:`implied_base`), and must clear that sole.
+    """
+    for k, step in enumerate(footsteps):
+        sole = sole_footprint(step.pose, params)
+        if separation(sole, carried_at(implied_base(step.pose, step.side, params))) < 0.0:
+            return (f"footstep {k} ({step.side}): the sole at ({step.pose.x:.3f}, {step.pose.y:.3f}) "
+                    "touches the carried object")
     return None

@@ -58,7 +58,7 @@ LATERAL_SHIFTS = (0.0, -0.005, -0.01, -0.015, -0.02, 0.005, 0.01, 0.02, 0.04)
 TURN_BLENDS = (1.0, 0.5, 0.0)
 """Repair: the fraction of the path's turn (from the support foot's yaw) the foot takes."""
 
-START_HOLD = 1.0
+START_HOLD = 1.6
 """Time (s) the robot stands still at the start of a walk before shifting its weight onto
 the first support foot. The preview controller moves the CoM ahead of the ZMP reference:
 starting from rest, a reference that moves within the preview horizon (1.6 s) makes the ZMP
@@ -82,6 +82,17 @@ class FootstepPlan:
     @property
     def duration(self) -> float:
         return self.footsteps[-1].t if self.footsteps else 0.0
+
+
+def delayed(plan: FootstepPlan, seconds: float) -> FootstepPlan:
+    """``plan`` with every footstep landing ``seconds`` (s, >= 0) later: room for a
+    standing transition before the first step."""
+    if seconds < 0.0:
+        raise ValueError(f"delay: expected seconds >= 0, got {seconds}")
+    if seconds == 0.0:
+        return plan
+    steps = tuple(Footstep(f.side, f.pose, round(f.t + seconds, 9)) for f in plan.footsteps)
+    return FootstepPlan(steps, plan.start, plan.stance)
 
 
 @dataclass(frozen=True, slots=True)

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 import numpy as np
+import pinocchio as pin
 
 from envmanip_tamp.backends.ik_tasks import BaseOrientationTask, ComTask, level_pose
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
@@ -56,6 +57,7 @@ from envmanip_tamp.backends.whole_body_ik import (
 from envmanip_tamp.walking.footsteps import FootstepPlan
 from envmanip_tamp.walking.pattern import WalkingPattern
 from envmanip_tamp.walking.steps import SIDES, Feet, other, wrap
+from envmanip_tamp.world.shapes import Pose2D
 from envmanip_tamp.world.walking_params import WalkingParameters
 
 SOLE_TOLERANCE = 0.005
@@ -66,6 +68,20 @@ COM_TOLERANCE = 0.01
 
 MAX_JOINT_STEP = 0.1
 """Largest change (rad) of any joint between consecutive samples (issue 11)."""
+
+STATIC_MARGIN = 0.019
+"""Least distance (m) of the CoM inside the soles' support polygon in a standing transition
+(the plan validator's ``MIN_MARGIN`` for every quasi-static posture)."""
+
+QUASI_STATIC_ACCELERATION = 0.025
+"""Largest CoM acceleration (m/s^2) of a standing transition: its ZMP (``c - z/g c''``) is
+then within :data:`QUASI_STATIC_ZMP` of the CoM for a CoM up to 0.8 m high."""
+
+QUASI_STATIC_ZMP = 0.002
+"""How far (m) a quasi-static motion's ZMP may be from its CoM's floor projection."""
+
+MIN_TRANSITION = 0.5
+"""Shortest standing transition (s)."""
 
 SWING_RAMP = 0.2
 """Fraction of the swing (or of each half of it, for the height) over which the swing
@@ -92,15 +108,15 @@ class WalkingIkSettings:
     ik: the IK loop's settings (no balance polygon: the pattern balances the robot; loose
     sole tolerance, m and rad). com_tolerance: the CoM distance (m) at which a sample's IK
     stops. com_weight: CoM cost per m^2. upright_weight: the waist orientation cost per
-    rad^2. first_iterations: the budget of the first sample, solved from the nominal posture.
+    rad^2. first_iterations: the budget of the first sample, solved to the end from its seed.
     track_height: also hold the CoM at the pattern's height (default: x and y only).
     """
 
     ik: IkSettings = WALKING_IK
-    com_tolerance: float = 0.002
+    com_tolerance: float = 0.0005
     com_weight: float = 1.0
     upright_weight: float = 0.1
-    first_iterations: int = 30
+    first_iterations: int = 60
     track_height: bool = False
 
 
@@ -124,7 +140,8 @@ class WalkingMotion:
     achieved sole centre poses [x, y, z, yaw]; sole_targets: the targets
     (:class:`SoleTargets`). com: (T, 3) achieved CoM (m); com_targets: (T, 3), the
     pattern's. com_axes: how many CoM coordinates were tracked (2: x, y; 3: also z).
-    iterations: (T,) IK steps each sample took.
+    iterations: (T,) IK steps each sample took. standing: (T,) True for the samples of a
+    standing transition (their CoM is not the pattern's), or None.
     """
 
     dt: float
@@ -138,6 +155,7 @@ class WalkingMotion:
     com_targets: np.ndarray
     com_axes: int
     iterations: np.ndarray = field(repr=False)
+    standing: np.ndarray | None = field(default=None, repr=False)
 
     def configuration(self, k: int) -> np.ndarray:
         """The full configuration (nq,) of sample ``k``."""
@@ -211,7 +229,9 @@ def swing_profile(s: np.ndarray, ramp: float = SWING_RAMP) -> np.ndarray:
 def walking_motion(robot: PinocchioRobot, plan: FootstepPlan, pattern: WalkingPattern,
                    params: WalkingParameters, *, holding: Mapping[str, float] | None = None,
                    self_collides: SelfCollides | None = None,
-                   settings: WalkingIkSettings = WalkingIkSettings()
+                   settings: WalkingIkSettings = WalkingIkSettings(),
+                   seed: np.ndarray | None = None, start: np.ndarray | None = None,
+                   end: np.ndarray | None = None, lean: np.ndarray | None = None
                    ) -> WalkingMotion | MotionFailure:
     """The whole-body motion of walking ``plan`` on ``pattern`` (see the module docstring).
 
@@ -219,35 +239,56 @@ def walking_motion(robot: PinocchioRobot, plan: FootstepPlan, pattern: WalkingPa
     carried object (joints it leaves out keep the nominal posture; leg joints are the IK's
     and may not be held). self_collides: the self-collision test of every sample, or None
     not to check (the motion is then not certified self-collision free).
+    seed: the configuration (pinocchio's, length nq) the first sample's IK starts from,
+    solved to the end (default: the nominal posture with ``holding``). start, end:
+    configurations the first and last samples are exactly (a plan's neighbouring steps'
+    postures, see :func:`standing_configuration`; checked like every sample, so they must
+    suit the pattern). lean: the waist's orientation less its yaw (3x3) to walk with, as a
+    carrying walk keeps what it grasped (default upright).
     """
     times = pattern.com[:, 0]
+    n = len(times)
     targets = sole_targets(plan, params, times)
     com_targets = pattern.com[:, 1:4]
-    problem, seed = _problem(robot, targets, com_targets[0], holding, settings)
+    problem, default_seed = _problem(robot, targets, com_targets[0], holding, settings)
+    seed = default_seed if seed is None else np.array(seed, dtype=float)
+    lean = np.eye(3) if lean is None else np.asarray(lean, dtype=float)
     lower, upper = robot.joint_limits()
     workspace = QpWorkspace()
     sole_frames = {side: robot.sole_frame(side) for side in SIDES}
-    n = len(times)
     configurations = np.empty((n, robot.nq))
     achieved = {side: np.empty((n, 4)) for side in SIDES}
     com = np.empty((n, 3))
     iterations = np.zeros(n, dtype=int)
-    first = replace(settings.ik, max_iterations=settings.first_iterations)
+    converged = replace(settings.ik, max_iterations=settings.first_iterations,
+                        stall_iterations=settings.first_iterations)
     for k in range(n):
         poses = {side: targets.poses[side][k] for side in SIDES}
+        target = tuple(com_targets[k, :len(problem.com.position)])
         sample = problem.retargeted(
             soles={sole_frames[side]: level_pose(p[:3], p[3]) for side, p in poses.items()},
-            com=replace(problem.com, position=tuple(com_targets[k, :len(problem.com.position)])),
+            com=replace(problem.com, position=target),
             base_orientation=BaseOrientationTask(_yaw_matrix(_mean_yaw(poses["left"][3],
-                                                                       poses["right"][3])),
+                                                                       poses["right"][3])) @ lean,
                                                  settings.upright_weight))
         if k >= 2:
             seed = _extrapolate(configurations[k - 2], configurations[k - 1])
         elif k == 1:
             seed = configurations[0]
-        result = solve_ik(robot, sample, seed, first if k == 0 else settings.ik, workspace)
-        q = result.q
-        configurations[k], iterations[k] = q, result.iterations
+        if k == 0 and start is not None:
+            q, steps = np.array(start, dtype=float), 0
+        elif k == n - 1 and end is not None:
+            q, steps = np.array(end, dtype=float), 0
+        elif k == 0:
+            # solved to the end: the waist's orientation too, a cost the IK's own stopping
+            # test would leave half done (the next samples would then turn it quickly)
+            result = solve_ik(robot, replace(sample, com=replace(sample.com, tolerance=0.0)), seed, converged,
+                              workspace)
+            q, steps = result.q, result.iterations
+        else:
+            result = solve_ik(robot, sample, seed, settings.ik, workspace)
+            q, steps = result.q, result.iterations
+        configurations[k], iterations[k] = q, steps
         com[k] = robot.com(q)
         for side, pose in robot.foot_sole_poses(q).items():
             rotation = pose.rotation
@@ -263,6 +304,112 @@ def walking_motion(robot: PinocchioRobot, plan: FootstepPlan, pattern: WalkingPa
                          soles=MappingProxyType(achieved), sole_targets=targets, com=com,
                          com_targets=com_targets.copy(), com_axes=len(problem.com.position),
                          iterations=iterations)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Transition:
+    """A quasi-static standing motion between two postures on the same feet, every ``dt``
+    (s): ``q`` (M, n) joint vectors (rad) from the first posture's up to, not including, the
+    second's; ``com`` (M, 3) their CoM (m); ``duration`` = M x dt (s)."""
+
+    dt: float
+    q: np.ndarray
+    com: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return len(self.q) * self.dt
+
+
+def standing_transition(robot: PinocchioRobot, joints_from: np.ndarray, joints_to: np.ndarray,
+                        sole: Pose2D, dt: float, *, collides: SelfCollides | None = None
+                        ) -> Transition | MotionFailure:
+    """The robot standing with its right sole on ``sole`` moves from joint vector
+    ``joints_from`` to ``joints_to`` (rad), slowly enough to be quasi-static: the joints
+    interpolated by a smooth step over the shortest whole number of ``dt`` that keeps every
+    joint within :data:`MAX_JOINT_STEP` a sample and the CoM's acceleration within
+    :data:`QUASI_STATIC_ACCELERATION` (then its ZMP is within
+    :data:`QUASI_STATIC_ZMP` of the CoM), at least :data:`MIN_TRANSITION` s. Every sample is
+    checked: the left sole within :data:`SOLE_TOLERANCE` of where ``joints_from`` puts it, the
+    CoM at least :data:`STATIC_MARGIN` inside the soles' polygon, ``collides``; then the CoM's
+    acceleration."""
+    a, b = np.asarray(joints_from, dtype=float), np.asarray(joints_to, dtype=float)
+    lower, upper = robot.joint_limits()
+    if np.any(a < lower - 1e-9) or np.any(a > upper + 1e-9) or np.any(b < lower - 1e-9) or np.any(b > upper + 1e-9):
+        return MotionFailure("a transition's posture is beyond the joint limits", 0.0, 0)
+    left = robot.foot_sole_poses(placed_on(robot, a, "right", sole))["left"].translation
+    distance = float(np.linalg.norm(robot.com(placed_on(robot, b, "right", sole))[:2]
+                                    - robot.com(placed_on(robot, a, "right", sole))[:2]))
+    height = float(robot.com(placed_on(robot, a, "right", sole))[2])
+    # a smooth step over T moves a point by d with peak acceleration 6 d / T^2
+    quasi = math.sqrt(6.0 * max(distance, 1e-9) / QUASI_STATIC_ACCELERATION)
+    joint = 1.5 * float(np.abs(b - a).max()) / MAX_JOINT_STEP * dt
+    samples = max(1, math.ceil(max(MIN_TRANSITION, quasi, joint) / dt - 1e-9))
+    for _ in range(3):
+        rows = np.array([a + _smooth(j / samples) * (b - a) for j in range(samples)])
+        coms = np.empty((samples, 3))
+        for j, joints in enumerate(rows):
+            q = placed_on(robot, joints, "right", sole)
+            coms[j] = robot.com(q)
+            t = j * dt
+            drift = float(np.linalg.norm(robot.foot_sole_poses(q)["left"].translation - left))
+            if drift > SOLE_TOLERANCE:
+                return MotionFailure(f"standing, the left sole slides {drift * 1000:.1f} mm", t, j)
+            margin = robot.com_margin(q)
+            if margin < STATIC_MARGIN:
+                return MotionFailure(f"standing, the CoM is {margin * 100:.1f} cm inside the support polygon "
+                                     f"(at least {STATIC_MARGIN * 100:.1f} cm)", t, j)
+            if collides is not None and collides(q):
+                return MotionFailure("the robot collides (with itself or, if tested, the scene)", t, j)
+        end_com = robot.com(placed_on(robot, b, "right", sole))
+        path = np.vstack([coms[:1], coms, end_com[None, :]])[:, :2]
+        acceleration = float(np.linalg.norm(path[2:] - 2.0 * path[1:-1] + path[:-2], axis=1).max()) / dt**2
+        if acceleration <= QUASI_STATIC_ACCELERATION:
+            return Transition(dt, rows, coms)
+        samples *= 2
+    return MotionFailure(f"a standing transition accelerates the CoM by {acceleration:.3f} m/s^2 "
+                         f"(at most {QUASI_STATIC_ACCELERATION} m/s^2; CoM height {height:.2f} m)", 0.0, 0)
+
+
+def standing_configuration(robot: PinocchioRobot, joints: np.ndarray, feet: Feet) -> np.ndarray:
+    """The configuration (length nq) of joint vector ``joints`` (rad, ``robot.joint_names``
+    order) standing with its right sole flat on ``feet.right`` (as the plan validator
+    places a posture): :func:`placed_on` the right foot."""
+    return placed_on(robot, joints, "right", feet.right)
+
+
+def placed_on(robot: PinocchioRobot, joints: np.ndarray, side: str, sole: Pose2D) -> np.ndarray:
+    """The configuration (length nq) of joint vector ``joints`` whose ``side`` sole stands
+    flat on floor pose ``sole`` (m, m, rad): the free flyer follows from that leg's forward
+    kinematics."""
+    q = np.concatenate([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], np.asarray(joints, dtype=float)])
+    sole_in_base = robot.foot_sole_poses(q)[side]
+    base = level_pose((sole.x, sole.y, 0.0), sole.yaw) * sole_in_base.inverse()
+    q[:3] = base.translation
+    q[3:7] = _quaternion_xyzw(base.rotation)
+    return q
+
+
+def _quaternion_xyzw(rotation: np.ndarray) -> np.ndarray:
+    return pin.Quaternion(np.asarray(rotation)).coeffs().copy()  # x, y, z, w
+
+
+def _smooth(u: float) -> float:
+    """A smooth step from 0 to 1 (zero slope at both ends) over ``u`` in [0, 1]."""
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+def lean_of(configuration: np.ndarray) -> np.ndarray:
+    """The waist's lean (3x3) in a configuration (pinocchio's): its orientation less its yaw."""
+    return _tilt(np.asarray(configuration, dtype=float)[3:7])
+
+
+def _tilt(quaternion: np.ndarray) -> np.ndarray:
+    """The rotation of a base orientation (quaternion x, y, z, w) less its yaw about z."""
+    rotation = pin.Quaternion(np.asarray(quaternion, dtype=float)).normalized().toRotationMatrix()
+    yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+    return _yaw_matrix(-yaw) @ rotation
 
 
 def bullet_self_collision(world) -> SelfCollides:
@@ -309,7 +456,7 @@ def _problem(robot: PinocchioRobot, targets: SoleTargets, com: np.ndarray,
 
 def _check(robot: PinocchioRobot, k: int, t: float, configurations: np.ndarray,
            lower: np.ndarray, upper: np.ndarray, sole_offsets: Mapping[str, np.ndarray],
-           com_offset: np.ndarray, self_collides: SelfCollides | None) -> MotionFailure | None:
+           com_offset: np.ndarray | None, self_collides: SelfCollides | None) -> MotionFailure | None:
     """Why sample ``k`` is not acceptable, or None (see the module docstring)."""
     q = configurations[k]
     joints = q[7:]
@@ -328,12 +475,12 @@ def _check(robot: PinocchioRobot, k: int, t: float, configurations: np.ndarray,
         if drift > SOLE_TOLERANCE:
             return MotionFailure(f"the {side} sole is {drift * 1000:.1f} mm off its target "
                                  f"(at most {SOLE_TOLERANCE * 1000:.0f} mm)", t, k)
-    distance = float(np.linalg.norm(com_offset))
+    distance = 0.0 if com_offset is None else float(np.linalg.norm(com_offset))
     if distance > COM_TOLERANCE:
         return MotionFailure(f"the CoM is {distance * 100:.1f} cm off the pattern "
                              f"(at most {COM_TOLERANCE * 100:.0f} cm)", t, k)
     if self_collides is not None and self_collides(q):
-        return MotionFailure("the robot collides with itself", t, k)
+        return MotionFailure("the robot collides (with itself or, if tested, the scene)", t, k)
     return None
 
 

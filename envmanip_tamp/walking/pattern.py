@@ -82,22 +82,34 @@ class WalkingPattern:
 def walking_pattern(footsteps: Sequence[Footstep], start: Feet, params: WalkingParameters, *,
                     load: HeldMass | None = None, dt: float = PLAN_PERIOD,
                     control_dt: float = CONTROL_PERIOD, preview: float = PREVIEW_TIME,
-                    settle: float = SETTLE) -> WalkingPattern:
+                    settle: float = SETTLE, start_com: tuple[float, float] | None = None,
+                    end_com: tuple[float, float] | None = None, lead: float = 0.0,
+                    tail: float = 0.0) -> WalkingPattern:
     """The pattern of walking ``footsteps`` from the ``start`` feet (see the module docstring).
 
     dt: output period (s); control_dt: control period of the preview controller (s);
     preview: horizon (s); settle: standing time (s) at the end; load: a held object.
+    start_com, end_com: the robot's own CoM (x, y; m) in the postures the walk begins and
+    ends in (default: above the feet's midpoint); the pattern starts at rest there and
+    comes to rest there. lead, tail: seconds of standing transition from ``start_com`` to
+    the feet's midpoint and back to ``end_com``
+    (`envmanip_tamp.walking.zmp.support_phases`).
     """
-    phases = support_phases(footsteps, start, params, settle)
-    reference = zmp_reference(phases, control_dt)
-    times = reference[:, 0]
-    height, offset = params.com_height, np.zeros((len(times), 2))
+    yaw = _walking_yaw(footsteps, start, np.array([0.0, float(footsteps[-1].t) if footsteps else 0.0]))
+    height, share, local = params.com_height, 0.0, np.zeros(2)
     if load is not None and load.mass > 0.0:
         share = load.mass / (load.mass + load.robot_mass)
         height = (1.0 - share) * params.com_height + share * load.position[2]
-        yaw = _walking_yaw(footsteps, start, times)
         local = np.array([load.position[0] - params.sole_forward, load.position[1]])
-        c, s = np.cos(yaw), np.sin(yaw)
+    phases = support_phases(footsteps, start, params, settle,
+                            start_point=combined_com(start_com, float(yaw[0]), params, load),
+                            end_point=combined_com(end_com, float(yaw[-1]), params, load), lead=lead, tail=tail)
+    reference = zmp_reference(phases, control_dt)
+    times = reference[:, 0]
+    offset = np.zeros((len(times), 2))
+    if share > 0.0:
+        yaws = _walking_yaw(footsteps, start, times)
+        c, s = np.cos(yaws), np.sin(yaws)
         offset = share * np.column_stack([c * local[0] - s * local[1], s * local[0] + c * local[1]])
     gains = preview_gains(float(control_dt), float(height), float(preview))
     cart = preview_control(reference[:, 1:], gains)
@@ -121,6 +133,25 @@ def walking_pattern(footsteps: Sequence[Footstep], start: Feet, params: WalkingP
         margin=zmp_margin(control_zmp, phases, params),
         control_zmp=control_zmp,
     )
+
+
+def combined_com(com: tuple[float, float] | None, yaw: float, params: WalkingParameters,
+                 load: HeldMass | None) -> tuple[float, float] | None:
+    """The CoM (x, y; m) of the robot, whose own CoM is at ``com``, and the ``load`` it holds
+    while its body heads ``yaw`` (rad): ``com`` itself without a load (None stays None)."""
+    if com is None:
+        return None
+    if load is None or load.mass <= 0.0:
+        return (float(com[0]), float(com[1]))
+    share = load.mass / (load.mass + load.robot_mass)
+    lx, ly = load.position[0] - params.sole_forward, load.position[1]
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (float(com[0]) + share * (c * lx - s * ly), float(com[1]) + share * (s * lx + c * ly))
+
+
+def start_yaw(start: Feet) -> float:
+    """The body's heading (rad) standing on ``start``: the mean yaw of the feet."""
+    return _mean_yaw(start)
 
 
 def _walking_yaw(footsteps: Sequence[Footstep], start: Feet, times: np.ndarray) -> np.ndarray:

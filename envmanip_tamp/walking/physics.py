@@ -29,7 +29,9 @@ from scipy.interpolate import CubicSpline
 
 from envmanip_tamp.backends.bullet_client import connect, pybullet, quiet
 from envmanip_tamp.walking.motion import WalkingMotion
+from envmanip_tamp.walking.steps import Feet, support_states
 from envmanip_tamp.world.robot import SIDES, RobotDescription
+from envmanip_tamp.world.walking_params import WalkingParameters
 
 GRAVITY = 9.81
 """m/s^2."""
@@ -81,6 +83,35 @@ class PhysicsReport:
         height and no standing sole slid more than ``slip`` (m): issue 11's criterion."""
         return (self.height_error <= height and self.nominal_height_error <= height
                 and self.slip <= slip)
+
+
+def plan_step_motion(robot, joints: np.ndarray, footsteps, start: Feet, params: WalkingParameters,
+                     dt: float) -> WalkingMotion:
+    """A plan's walking step as a :class:`~envmanip_tamp.walking.motion.WalkingMotion` to
+    replay: its joint vectors (``joints`` (T, n), rad, every ``dt`` s) placed as the plan
+    validator places them (the support foot's sole flat on its footstep, the right one in
+    double support; `envmanip_tamp.walking.steps.support_states`), the soles and CoM as
+    achieved. ``footsteps``: the step's, as :class:`~envmanip_tamp.walking.steps.Footstep`;
+    ``start``: the feet before them. ``robot``: its
+    :class:`~envmanip_tamp.backends.pinocchio_robot.PinocchioRobot`."""
+    from envmanip_tamp.walking.motion import SoleTargets, placed_on
+
+    joints = np.asarray(joints, dtype=float)
+    times = np.arange(len(joints)) * dt
+    states = support_states(footsteps, start, params, times)
+    configurations = np.array([placed_on(robot, q, side, pose) for q, (side, pose, _, _) in zip(joints, states,
+                                                                                                strict=True)])
+    soles = {side: np.empty((len(times), 4)) for side in SIDES}
+    com = np.empty((len(times), 3))
+    for k, q in enumerate(configurations):
+        com[k] = robot.com(q)
+        for side, pose in robot.foot_sole_poses(q).items():
+            soles[side][k] = (*pose.translation, math.atan2(pose.rotation[1, 0], pose.rotation[0, 0]))
+    support = tuple((side if swinging else "both") for side, _, swinging, _ in states)
+    targets = SoleTargets(poses=soles, support=support)
+    return WalkingMotion(dt=dt, t=times, joint_names=robot.joint_names, q=joints, base=configurations[:, :7],
+                         soles=soles, sole_targets=targets, com=com, com_targets=com, com_axes=2,
+                         iterations=np.zeros(len(times), dtype=int))
 
 
 def replay(description: RobotDescription, motion: WalkingMotion,

@@ -10,8 +10,10 @@ sole frame; for the right foot as swing foot the lateral axis and the yaw are mi
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
 
 from envmanip_tamp.world.footprint import Footprint, separation
 from envmanip_tamp.world.shapes import Pose2D
@@ -84,6 +86,27 @@ def sole_pose(base: Pose2D, side: str, params: WalkingParameters, lateral: float
                   base.y + s * params.sole_forward + c * dy, base.yaw)
 
 
+CARRY_STRIDE = 0.5
+"""Carrying (a displace step), footsteps go at most this share of the robot's forward and
+backward step limits."""
+CARRY_SWING = 0.4
+"""Carrying, the swing foot rises to this share of the robot's swing height."""
+CARRY_SLOWDOWN = 1.5
+"""Carrying, each single support lasts this many times the robot's."""
+
+
+def carrying(params: WalkingParameters) -> WalkingParameters:
+    """The walking parameters of a carrying walk: shorter, lower and slower steps
+    (`CARRY_STRIDE`, `CARRY_SWING`, `CARRY_SLOWDOWN`). The robot walks on in the posture it
+    grasped with (arms and waist as they held the object, which may lean far forward), which
+    leaves its legs less room; every footstep these allow is within the robot's own limits.
+    The planner and the validator both walk displace steps with them."""
+    limits = replace(params.limits, forward=params.limits.forward * CARRY_STRIDE,
+                     backward=params.limits.backward * CARRY_STRIDE)
+    return replace(params, limits=limits, swing_height=params.swing_height * CARRY_SWING,
+                   single_support=params.single_support * CARRY_SLOWDOWN)
+
+
 def stance_feet(base: Pose2D, params: WalkingParameters) -> Feet:
     """Both feet of the stance at base pose ``base`` (m, m, rad)."""
     return Feet(sole_pose(base, "left", params), sole_pose(base, "right", params))
@@ -152,3 +175,20 @@ def _plates_may_overlap(forward: float, lateral: float, turn: float,
 def same_pose(a: Pose2D, b: Pose2D, tol: float = 1e-6) -> bool:
     """Whether two floor poses agree within ``tol`` (m and rad)."""
     return abs(a.x - b.x) <= tol and abs(a.y - b.y) <= tol and abs(wrap(a.yaw - b.yaw)) <= tol
+
+
+def support_states(footsteps: Sequence[Footstep], start: Feet, params: WalkingParameters,
+                   times: np.ndarray) -> list[tuple[str, Pose2D, bool, Feet]]:
+    """Per sample time (s; rows of a plan's walking step): the side of the foot the robot
+    stands on (``right`` in double support), that foot's floor pose, whether the other foot
+    swings, and the feet on the floor (the swing foot where it lifted off). A foot swings
+    over the single support (``params.single_support``) before its footstep lands."""
+    feet, k, out = start, 0, []
+    for t in times:
+        while k < len(footsteps) and footsteps[k].t <= t + 1e-6:
+            feet = feet.moved(footsteps[k].side, footsteps[k].pose)
+            k += 1
+        swinging = k < len(footsteps) and t > footsteps[k].t - params.single_support + 1e-6
+        side = other(footsteps[k].side) if swinging else "right"
+        out.append((side, feet.of(side), swinging, feet))
+    return out

@@ -38,13 +38,20 @@ ZMP_MARGIN = 0.01
 CONTROL_PERIOD = 0.005
 """Control period (s) at which the ZMP reference is sampled and checked."""
 
+START_CLEARANCE = 0.03
+"""Room (m) beyond the ZMP margin a walking pattern starts with inside the double-support
+polygon (`walking_start`): the preview controller moves the ZMP a little before the CoM."""
+
 
 @dataclass(frozen=True, slots=True)
 class SupportPhase:
     """A time interval ``[start, end]`` (s) with the ``soles`` (floor poses) on the floor.
 
     One sole: single support; two: double support. The ZMP reference moves linearly from
-    ``zmp_from`` to ``zmp_to`` (m) over the phase.
+    ``zmp_from`` to ``zmp_to`` (m) over the phase. ``walking`` is False for a standing
+    transition to or from a neighbouring step's posture (:func:`transition_time`): there the
+    robot moves slowly, balanced statically (its CoM over the support polygon, as in every
+    manipulation motion), and the ZMP criterion does not apply.
     """
 
     start: float
@@ -52,6 +59,7 @@ class SupportPhase:
     soles: tuple[Pose2D, ...]
     zmp_from: tuple[float, float]
     zmp_to: tuple[float, float]
+    walking: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,13 +80,31 @@ class ZmpMargin:
 
 
 def support_phases(footsteps: Sequence[Footstep], start: Feet, params: WalkingParameters,
-                   settle: float) -> tuple[SupportPhase, ...]:
+                   settle: float, *, start_point: tuple[float, float] | None = None,
+                   end_point: tuple[float, float] | None = None, lead: float = 0.0,
+                   tail: float = 0.0) -> tuple[SupportPhase, ...]:
     """The support phases of walking ``footsteps`` from the ``start`` feet, ``settle`` s of
-    standing at the end included (see the module docstring)."""
+    standing at the end included (see the module docstring).
+
+    start_point, end_point: where the ZMP stands (m) in the postures the walk begins and
+    ends in (default: the feet's midpoint). lead, tail: the seconds of a standing transition
+    (a phase that is not ``walking``: the robot moves quasi-statically) from ``start_point``
+    to the midpoint before the walk (the first footstep's time must leave room for it), and
+    from the midpoint to ``end_point`` after it; without one (0) the walk's ZMP reference
+    starts (ends) at that point itself.
+    """
     feet = start
     point = feet.midpoint()
     previous = 0.0
     phases: list[SupportPhase] = []
+    both = (feet.left, feet.right)
+    if start_point is not None:
+        start_point = (float(start_point[0]), float(start_point[1]))
+        if lead > 0.0:
+            phases.append(SupportPhase(0.0, lead, both, start_point, point, walking=False))
+            previous = lead
+        else:
+            point = start_point
     single = params.single_support
     for step in footsteps:
         support = feet.of(other(step.side))
@@ -96,11 +122,18 @@ def support_phases(footsteps: Sequence[Footstep], start: Feet, params: WalkingPa
         feet = feet.moved(step.side, step.pose)
         point, previous = centre, step.t
     final = feet.midpoint()
+    if end_point is not None:
+        end_point = (float(end_point[0]), float(end_point[1]))
+        if tail <= 0.0:
+            final = end_point
     both = (feet.left, feet.right)
     if footsteps:
         phases.append(SupportPhase(previous, previous + params.double_support, both, point, final))
         previous += params.double_support
     phases.append(SupportPhase(previous, previous + settle, both, final, final))
+    if end_point is not None and tail > 0.0:
+        previous += settle
+        phases.append(SupportPhase(previous, previous + tail, both, final, end_point, walking=False))
     return tuple(phases)
 
 
@@ -128,6 +161,32 @@ def support_polygon(phase: SupportPhase, params: WalkingParameters) -> np.ndarra
     if len(phase.soles) == 1:
         return points
     return _convex_hull(points)
+
+
+def walking_start(point: tuple[float, float], feet: Feet, params: WalkingParameters,
+                  clearance: float = START_CLEARANCE) -> tuple[float, float]:
+    """Where a walk that begins (or ends) in a posture whose CoM stands over ``point`` (m)
+    starts its pattern: ``point`` itself if it is at least :data:`ZMP_MARGIN` + ``clearance``
+    inside the feet's double-support polygon, else the point that far inside on the way
+    from ``point`` to the feet's midpoint (the midpoint if none is): the smallest CoM shift
+    that leaves the pattern room to start."""
+    polygon = support_polygon(SupportPhase(0.0, 0.0, (feet.left, feet.right), point, point), params)
+    need = ZMP_MARGIN + clearance
+    mid = np.asarray(feet.midpoint(), dtype=float)
+    p = np.asarray(point, dtype=float)
+    if polygon_margins(polygon, p[None, :])[0] >= need:
+        return (float(p[0]), float(p[1]))
+    if polygon_margins(polygon, mid[None, :])[0] < need:
+        return (float(mid[0]), float(mid[1]))
+    lo, hi = 0.0, 1.0  # share of the way to the midpoint: lo fails, hi passes
+    for _ in range(30):
+        share = (lo + hi) / 2.0
+        if polygon_margins(polygon, (p + share * (mid - p))[None, :])[0] >= need:
+            hi = share
+        else:
+            lo = share
+    q = p + hi * (mid - p)
+    return (float(q[0]), float(q[1]))
 
 
 def _convex_hull(points: np.ndarray) -> np.ndarray:
@@ -168,12 +227,15 @@ def polygon_margins(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
 def zmp_margin(zmp: np.ndarray, phases: Sequence[SupportPhase],
                params: WalkingParameters) -> ZmpMargin:
     """The worst sample of a ZMP trajectory (rows [t, x, y], s and m) against the support
-    polygons of ``phases``; a sample on a phase boundary counts for both phases."""
+    polygons of ``phases``; a sample on a phase boundary counts for both phases. Standing
+    transitions (``phase.walking`` False) are not held to the ZMP criterion."""
     zmp = np.asarray(zmp, dtype=float)
     zmp = zmp[np.argsort(zmp[:, 0], kind="stable")]
     worst = ZmpMargin(np.inf, 0.0, 0.0, 0.0, -1)
     tol = 1e-9
     for index, phase in enumerate(phases):
+        if not phase.walking:
+            continue
         rows = zmp[int(np.searchsorted(zmp[:, 0], phase.start - tol, side="left")):
                    int(np.searchsorted(zmp[:, 0], phase.end + tol, side="right"))]
         if not len(rows):

@@ -7,7 +7,7 @@ above the floor in that posture::
 
     format: envmanip-robot/1
     name: hrp2
-    urdf: hrp2.urdf                      # relative to this file
+    urdf: hrp2.urdf                      # relative to this file, or package://NAME/PATH
     root_link: WAIST
     base_height: 0.648702                # m, root origin above the floor, nominal posture
     footprint: [0.36, 0.62]              # m, along the heading x across it
@@ -20,6 +20,11 @@ above the floor in that posture::
       left: {link: LARM_LINK5, tool: [0.01, 0.0, -0.085], gripper_joint: LHAND_JOINT0}
     nominal_posture: {RLEG_JOINT2: -0.4538, ...}   # rad (m for prismatic joints)
     walking: {sole: [0.22, 0.14], ...}   # optional, see envmanip_tamp.world.walking_params
+
+A ``package://NAME/PATH`` URDF is a file of an installed robot-data package (talos:
+``example-robot-data``); the robot is planned with its planning copy (collision meshes as
+boxes, see `envmanip_tamp.world.robot_packages`), and a package that is not installed is a
+:class:`~envmanip_tamp.world.robot_packages.MissingRobotPackage` error.
 
 Units are SI: metres, radians, kilograms, seconds. ``sole`` and ``tool`` are offsets in the
 named link's frame; a foot's sole frame is the link frame moved there, so a flat foot has its
@@ -42,6 +47,7 @@ from typing import Any
 import yaml
 
 from envmanip_tamp.errors import InputError
+from envmanip_tamp.world.robot_packages import SCHEME, planning_urdf, split_reference
 from envmanip_tamp.world.urdf_summary import JointInfo, read_urdf
 from envmanip_tamp.world.walking_params import WalkingParameters, parse_walking
 
@@ -366,6 +372,12 @@ def _kind(value: Any) -> str:
 
 def _resolve_urdf(check: _Checker, source: Path, text: str,
                   allowed_roots: Sequence[Path]) -> Path:
+    if text.startswith(SCHEME):  # an installed package's URDF: its planning copy
+        try:
+            split_reference(text)
+        except ValueError as exc:
+            raise check.error("urdf", str(exc), expected="package://NAME/PATH") from exc
+        return planning_urdf(text, source)
     target = (source.parent / text).resolve()
     roots = [Path(root).resolve() for root in allowed_roots]
     if not any(target.is_relative_to(root) for root in roots):

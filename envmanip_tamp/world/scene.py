@@ -22,6 +22,7 @@ from envmanip_tamp.world.object_types import (
     load_object_type,
 )
 from envmanip_tamp.world.robot import RobotDescription, builtin_robot_path, load_robot_description
+from envmanip_tamp.world.robot_packages import MissingRobotPackage
 from envmanip_tamp.world.shapes import Box, Cylinder, FixedObject, Pose2D, Shape
 from envmanip_tamp.world.yamlio import (
     NAME_PATTERN,
@@ -236,6 +237,10 @@ def _read_robot(
             return None, start
     try:
         return load_robot_description(path, allowed_roots=allowed_roots), start
+    except MissingRobotPackage as exc:  # a built-in robot from an optional extra
+        r.problems.append(InputProblem(str(r.file), f"'{model}' {exc.problems[0].what}",
+                                       field=r.field_name("model")))
+        return None, start
     except InputError as exc:
         r.problems.extend(exc.problems)
         return None, start

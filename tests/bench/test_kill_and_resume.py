@@ -2,9 +2,9 @@
 
 ``envmanip bench --jobs 2`` is killed, its runs with it, once some rows are recorded and
 before the last; ``--resume`` then runs only the missing runs. The rows are those of the
-matrix, each once, in ``results.json`` and ``results.csv``, each with its plan file. (A write
+matrix, each once, in ``results.json`` and ``results.csv``, each with its plan file. A write
 cut short by the kill may leave its hidden temporary file, ``.results.csv.<hex>.tmp.csv``;
-it is never read.)
+the resumed sweep removes it: none is left.
 """
 
 from __future__ import annotations
@@ -73,3 +73,5 @@ def test_a_sweep_killed_half_way_and_resumed_has_every_row_once(tmp_path):
         assert sorted(int(r["seed"]) for r in csv.DictReader(table)) == list(range(SEEDS))
     for row in rows:
         assert row.plan_file is not None and (out / row.plan_file).is_file(), row
+    leftovers = [p for p in out.rglob(".*") if ".tmp." in p.name]
+    assert leftovers == [], leftovers  # no hidden temporary file of the killed sweep left behind

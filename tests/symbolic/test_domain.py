@@ -111,14 +111,17 @@ def increases(action: m.Action) -> dict[str, str]:
 
 def test_costs(domain):
     assert increases(domain.action("walk")) == {"walk-distance": "(path-length ?t)",
+                                                "execution-time": "(* 4 (path-length ?t))",
                                                 "total-cost": "(path-length ?t)"}
     assert increases(domain.action("displace")) == {
         "workload": "(* (mass ?o) (workload-factor ?o))",
         "walk-distance": "(path-length ?t)",
         "displacements": "1",
+        "execution-time": "(* 6 (path-length ?t))",
         "total-cost": "(+ (path-length ?t) (* (mass ?o) (workload-factor ?o)))",
     }
-    assert increases(domain.action("grasp")) == increases(domain.action("release")) == {}
+    assert increases(domain.action("grasp")) == {"execution-time": "4"}
+    assert increases(domain.action("release")) == {"execution-time": "4"}
 
 
 def test_names_are_case_insensitive(domain, tmp_path):

@@ -39,7 +39,7 @@ def test_walk_grasp_displace_release_walk(shipped_domain):
     assert result.text().splitlines()[0] == "(walk q0 q1 t01)"
     displace = result.plan[2]
     assert displace.increments == {"walk-distance": 1.5, "workload": 5.0,
-                                   "displacements": 1.0, "total-cost": 6.5}
+                                   "displacements": 1.0, "execution-time": 9.0, "total-cost": 6.5}
     assert ("object-at", "chair_1", "p1") in displace.adds
     assert ("object-at", "chair_1", "p0") in displace.deletes
 
@@ -101,7 +101,7 @@ def test_cost_criteria_choose_different_plans(shipped_domain):
         result = plan_search(problem, criterion)
         moved[name] = sorted(a.args[0] for a in result.plan if a.name == "displace")
     assert moved == {"distance": ["table_1"], "workload": ["chair_a", "chair_b"],
-                     "objects": ["table_1"]}
+                     "objects": ["table_1"], "time": ["table_1"]}
     assert plan_search(problem, DISTANCE).cost == (3.0,)
     assert plan_search(problem, WORKLOAD).cost == (10.0, 8.0)
     assert plan_search(problem, OBJECTS).cost == (1.0, 3.0)
@@ -109,7 +109,7 @@ def test_cost_criteria_choose_different_plans(shipped_domain):
 
 def test_cost_registry_rejects_unknown_names():
     assert cost_criterion("workload") is WORKLOAD
-    with pytest.raises(UnknownCostError, match=r"known: \[distance, objects, workload\]"):
+    with pytest.raises(UnknownCostError, match=r"known: \[distance, objects, time, workload\]"):
         cost_criterion("energy")
     assert WORKLOAD(GroundAction("walk", ("a",), increments={"walk-distance": 2.0})) == (0.0, 2.0)
     assert WORKLOAD.zero == (0.0, 0.0)

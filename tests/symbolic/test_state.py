@@ -94,7 +94,7 @@ def test_problem_queries_and_copies(shipped_domain):
     problem = one_chair(shipped_domain)
     assert problem.objects_of_type("movable") == ("chair_1",)
     assert problem.is_of_type("chair_1", "movable") and not problem.is_of_type("q0", "pose")
-    assert problem.metric_fluents() == ("displacements", "total-cost", "walk-distance",
+    assert problem.metric_fluents() == ("displacements", "execution-time", "total-cost", "walk-distance",
                                         "workload")
     more = problem.with_facts([("walk-path", "q1", "qg", "t1g")], {("path-length", "t1g"): 2.0},
                               {"t1g": "path"})

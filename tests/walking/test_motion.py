@@ -198,7 +198,7 @@ def test_knees_colliding_in_a_sharp_turn_are_reported(robot, params, bullet):
     plan = plan_footsteps(TURN_IN_PLACE, params, free)
     pattern = walking_pattern(plan.footsteps, plan.start, params)
     result = walking_motion(robot, plan, pattern, params, self_collides=bullet_self_collision(bullet))
-    assert isinstance(result, MotionFailure) and "collides with itself" in result.reason
+    assert isinstance(result, MotionFailure) and "collides" in result.reason
 
 
 def test_a_com_jump_in_the_pattern_is_a_failure(robot, short_walk, params):
