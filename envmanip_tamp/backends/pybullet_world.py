@@ -202,6 +202,7 @@ class PyBulletWorld:
         if missing:
             raise EnvmanipError(f"{desc.urdf_path}: PyBullet finds no joints {', '.join(missing)}")
         self._ordered_joints = [self._joint_index[n] for n in desc.joint_names]
+        self._orders: dict[tuple[str, ...], list[int]] = {}  # permutations of other joint orders
         for link in self._link_names:
             c.setCollisionFilterGroupMask(robot, link, _GROUP_3D, _GROUP_3D)
         self._collision_links = [i for i in self._link_names if c.getCollisionShapeData(robot, i)]
@@ -279,16 +280,25 @@ class PyBulletWorld:
         position, orientation = c.getBasePositionAndOrientation(self._robot)
         return c.multiplyTransforms(position, orientation, *c.invertTransform(*self._inertial))
 
-    def set_robot_joints(self, values: Mapping[str, float] | Sequence[float]) -> None:
+    def set_robot_joints(self, values: Mapping[str, float] | Sequence[float],
+                         names: Sequence[str] | None = None) -> None:
         """Set joint positions (rad; m for prismatic joints).
 
         ``values`` maps joint names to positions (other joints keep theirs), or lists every
-        joint in `joint_names` order.
+        joint in ``names`` order (default `joint_names`, the URDF's; the planner's vectors
+        are in pinocchio's order, `PinocchioRobot.joint_names`, which a URDF may list
+        differently).
         """
         if not isinstance(values, Mapping):
             values = list(values)
             if len(values) != len(self.joint_names):
                 raise ValueError(f"{len(values)} joint values for {len(self.joint_names)} joints")
+            if names is not None and tuple(names) != tuple(self.joint_names):
+                order = self._orders.get(tuple(names))
+                if order is None:
+                    position = {name: k for k, name in enumerate(names)}
+                    order = self._orders[tuple(names)] = [position[name] for name in self.joint_names]
+                values = [values[k] for k in order]
             # one call for the whole robot (the planner sets every joint of many postures)
             self._client.resetJointStatesMultiDof(self._robot, self._ordered_joints,
                                                   [[float(v)] for v in values])

@@ -12,8 +12,9 @@ Units: m, rad, s. Times are seconds from the start of the step.
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 SIDES = ("left", "right")
@@ -108,3 +109,18 @@ class WalkingSummary:
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"walking.{name}: expected a number > 0, got {value!r}")
             object.__setattr__(self, name, value)
+
+
+MANIPULATION_JOINT_SPEED = 0.5
+"""The robot's nominal joint speed (rad/s) for manipulation motions in ``execution_time_s``:
+each reach and release motion takes its largest joint change between consecutive vectors
+at this speed, summed. HRP-2's joints move at up to a few rad/s; 0.5 rad/s is a calm pace."""
+
+
+def motion_time(trajectory: Sequence[Sequence[float]]) -> float:
+    """The time (s) a whole-body motion takes at `MANIPULATION_JOINT_SPEED`: its largest
+    joint change between consecutive vectors, summed, over the speed."""
+    total = 0.0
+    for a, b in itertools.pairwise(trajectory):
+        total += max((abs(float(y) - float(x)) for x, y in zip(a, b, strict=True)), default=0.0)
+    return total / MANIPULATION_JOINT_SPEED

@@ -15,7 +15,7 @@ nothing global (backend, current figure) is touched. Files are written atomicall
 
 The package: `top_view` (the top-down figure), `still` (the 3-D view), `drawing` (the pieces
 of the top-down view), `labels` (label placement), `reach` (a hand's reachable area),
-`formats` (output formats by suffix), `robot_geometry` (the URDF's visuals posed by
+`formats` (output formats by suffix), `envmanip_tamp.backends.visual_geometry` (the URDF's visuals posed by
 pinocchio), `replay_timeline` (a plan as keyframes), `replay_scene` (what the replay
 draws), `html_replay` (meshcat page) and `gif_replay` (PyBullet frames). Names are
 imported when first used, so ``import envmanip_tamp.render.formats`` stays light.

@@ -43,8 +43,8 @@ with warnings.catch_warnings():  # meshcat's package imports its ZMQ server, whi
     from meshcat.path import Path as MeshcatPath
 
 from envmanip_tamp.atomic import atomic_output
+from envmanip_tamp.backends.visual_geometry import Visual
 from envmanip_tamp.render.replay_scene import FOOTSTEP_COLOURS, Replay, Solid, replay_of
-from envmanip_tamp.render.robot_geometry import Visual
 from envmanip_tamp.world.shapes import Box, Cylinder, Primitive
 
 if TYPE_CHECKING:

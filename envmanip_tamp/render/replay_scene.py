@@ -13,11 +13,11 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from envmanip_tamp.backends.visual_geometry import RobotGeometry
 from envmanip_tamp.errors import InputError
 from envmanip_tamp.plan.model import Plan
 from envmanip_tamp.render.drawing import FIXED_COLOUR, FLOOR_COLOUR, GOAL_COLOUR, check_plan
 from envmanip_tamp.render.replay_timeline import ObjectPose, Timeline, build_timeline
-from envmanip_tamp.render.robot_geometry import RobotGeometry
 from envmanip_tamp.world.shapes import Box, Primitive
 
 if TYPE_CHECKING:

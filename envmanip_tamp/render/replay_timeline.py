@@ -17,7 +17,7 @@ when, for the 3-D replay (HTML and GIF) to play.
 - ``push``: the base along ``path``, the object in front of it along ``object_path``.
 
 Units: s, m, rad. Joint vectors are in the robot's joint order
-(`envmanip_tamp.render.robot_geometry.RobotGeometry.joint_names`).
+(`envmanip_tamp.backends.visual_geometry.RobotGeometry.joint_names`).
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ from types import MappingProxyType
 
 import numpy as np
 
+from envmanip_tamp.backends.visual_geometry import RobotGeometry
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, Plan, PushStep, ReleaseStep, WalkStep
-from envmanip_tamp.render.robot_geometry import RobotGeometry
-from envmanip_tamp.strategies.walking_patterns import MANIPULATION_JOINT_SPEED
+from envmanip_tamp.plan.walking_fields import MANIPULATION_JOINT_SPEED
 from envmanip_tamp.world.shapes import wrap_angle
 
 WALK_SPEED = 0.25

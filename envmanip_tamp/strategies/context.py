@@ -87,7 +87,7 @@ class PlanningContext:
     def self_collisions(self, q: np.ndarray) -> list[str]:
         """Pairs of robot links in collision with each other at configuration ``q``."""
         self.bullet.set_robot_base_transform(q[:3], q[3:7])
-        self.bullet.set_robot_joints(q[7:])
+        self.bullet.set_robot_joints(q[7:], self.robot.joint_names)
         return [f"{c.link_a}/{c.link_b}" for c in self.bullet.self_collisions()]
 
     def posture_collisions(self, q: np.ndarray, handled: str | None = None) -> list[str]:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from envmanip_tamp.plan.model import DisplaceStep, Step, WalkStep
-from envmanip_tamp.plan.walking_fields import FootstepRecord, StepWalking, WalkingSummary
+from envmanip_tamp.plan.walking_fields import FootstepRecord, StepWalking, WalkingSummary, motion_time
 from envmanip_tamp.samplers.base import Failure, Outcome, past
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.walking_modes import PATTERN
@@ -43,11 +43,6 @@ from envmanip_tamp.world.se2 import Pose2D, compose, relative
 from envmanip_tamp.world.walking_params import WalkingParameters
 
 log = logging.getLogger(__name__)
-
-MANIPULATION_JOINT_SPEED = 0.5
-"""The robot's nominal joint speed (rad/s) for manipulation motions in ``execution_time_s``:
-each reach and release motion takes its largest joint change between consecutive vectors
-at this speed, summed. HRP-2's joints move at up to a few rad/s; 0.5 rad/s is a calm pace."""
 
 SOLE_REACH = 0.45
 """How far (m) a sole may land from the base path (the widest lateral repair plus the sole's
@@ -135,15 +130,6 @@ class WalkedPlan:
     execution_time_s: float
 
 
-def motion_time(trajectory: Sequence[Sequence[float]]) -> float:
-    """The time (s) a whole-body motion takes at `MANIPULATION_JOINT_SPEED`: its largest
-    joint change between consecutive vectors, summed, over the speed."""
-    rows = np.asarray(trajectory, dtype=float)
-    if len(rows) < 2:
-        return 0.0
-    return float(np.abs(np.diff(rows, axis=0)).max(axis=1).sum() / MANIPULATION_JOINT_SPEED)
-
-
 @dataclass(frozen=True, slots=True)
 class WalkVariant:
     """One way of walking a step from the posture before it into the one after it: through
@@ -173,7 +159,7 @@ def add_walking_patterns(ctx: PlanningContext, steps: Sequence[Step],
 
     params = _params(ctx)
     firsts, lasts = _boundary_postures(steps, ctx.robot.nominal_configuration()[7:])
-    self_collides = bullet_self_collision(ctx.bullet)
+    self_collides = bullet_self_collision(ctx.bullet, ctx.robot.joint_names)
     out: list[Step] = []
     footsteps = 0
     walking_time = execution = 0.0

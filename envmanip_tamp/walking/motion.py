@@ -412,13 +412,15 @@ def _tilt(quaternion: np.ndarray) -> np.ndarray:
     return _yaw_matrix(-yaw) @ rotation
 
 
-def bullet_self_collision(world) -> SelfCollides:
+def bullet_self_collision(world, joint_names=None) -> SelfCollides:
     """The self-collision test of a :class:`~envmanip_tamp.backends.pybullet_world.PyBulletWorld`
-    (its robot posed at each configuration), as :func:`walking_motion` takes it."""
+    (its robot posed at each configuration), as :func:`walking_motion` takes it; ``joint_names``:
+    the order of the configurations' joints (pinocchio's, ``PinocchioRobot.joint_names``;
+    default the world's own)."""
 
     def self_collides(q: np.ndarray) -> bool:
         world.set_robot_base_transform(q[:3], q[3:7])
-        world.set_robot_joints(q[7:])
+        world.set_robot_joints(q[7:], joint_names)
         return bool(world.self_collisions())
 
     return self_collides

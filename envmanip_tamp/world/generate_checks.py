@@ -275,7 +275,7 @@ def grasp_checks(scene: Scene, generated: GeneratedScene) -> list[Check]:
     with PyBulletWorld(scene) as bullet:
         def self_collides(q: np.ndarray) -> list[str]:
             bullet.set_robot_base_transform(q[:3], q[3:7])
-            bullet.set_robot_joints(q[7:])
+            bullet.set_robot_joints(q[7:], robot.joint_names)
             return [f"{c.link_a}/{c.link_b}" for c in bullet.self_collisions()]
 
         for name, door in sorted(generated.blockers.items()):

@@ -188,3 +188,16 @@ def test_camera_image(world):
 def test_contact_dataclass_fields():
     c = Contact("a", "b", None, "L", -0.01)
     assert (c.body_a, c.body_b, c.link_a, c.link_b, c.distance) == ("a", "b", None, "L", -0.01)
+
+
+def test_joint_vectors_in_another_order_are_set_by_name(world):
+    """The planner's vectors are in pinocchio's joint order, which a URDF may list differently:
+    a vector with its names sets the same joints as the mapping of those names."""
+    names = list(reversed(world.joint_names))
+    values = [0.01 * (k + 1) for k in range(len(names))]
+    world.set_robot_joints(values, names)
+    by_vector = world.robot_joints()
+    world.set_robot_joints(dict.fromkeys(names, 0.0))
+    world.set_robot_joints(dict(zip(names, values, strict=True)))
+    assert by_vector == pytest.approx(world.robot_joints())
+    assert by_vector[names[0]] == pytest.approx(0.01)

@@ -10,9 +10,9 @@ import struct
 import pinocchio as pin
 import pytest
 
+from envmanip_tamp.backends.visual_geometry import _visual as urdf_visual
 from envmanip_tamp.render.html_replay import _Commands, _mesh_geometry, _visual, render_html, replay_html
 from envmanip_tamp.render.replay_scene import replay_of
-from envmanip_tamp.render.robot_geometry import _visual as urdf_visual
 
 MAX_HTML_BYTES = 10_000_000
 """The issue's bound for paper_lab with its plan."""
