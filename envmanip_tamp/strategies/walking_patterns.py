@@ -211,9 +211,9 @@ def _walk_step(ctx: PlanningContext, params: WalkingParameters, step: WalkStep |
     handled = (step.object,) if carried is not None else ()
 
     def collides(q: np.ndarray) -> bool:
-        hits = ctx.collision.robot_collisions(q, ignore=handled)
+        hits = ctx.collision.robot_link_collisions(q, ignore=handled)
         if hits:
-            log.debug("walking motion: the robot touches %s", ", ".join(hits))
+            log.debug("walking motion: %s", ", ".join(f"{link} touches {name}" for link, name in hits))
             return True
         if self_collides(q):
             log.debug("walking motion: the robot collides with itself")

@@ -19,6 +19,7 @@ from envmanip_tamp.walking.steps import (
     same_pose,
     sole_footprint,
     step_violation,
+    swing_footprint,
 )
 from envmanip_tamp.world.footprint import Footprint, separation
 from envmanip_tamp.world.shapes import Pose2D
@@ -56,6 +57,9 @@ def check_footsteps(footsteps: Sequence[Footstep], start: Feet, stance: Feet,
         if collides(sole_footprint(step.pose, params)):
             return (f"{where}: the sole at ({step.pose.x:.3f}, {step.pose.y:.3f}, "
                     f"{step.pose.yaw:.3f}) collides")
+        if collides(swing_footprint(feet.of(step.side), step.pose, params)):
+            return (f"{where}: the sole's swing to ({step.pose.x:.3f}, {step.pose.y:.3f}) sweeps through "
+                    "an obstacle")
         feet = feet.moved(step.side, step.pose)
         previous_side, previous_t = step.side, step.t
     for side in ("left", "right"):

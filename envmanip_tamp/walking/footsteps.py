@@ -44,6 +44,7 @@ from envmanip_tamp.walking.steps import (
     sole_pose,
     stance_feet,
     step_violation,
+    swing_footprint,
     wrap,
 )
 from envmanip_tamp.world.shapes import Pose2D
@@ -217,7 +218,8 @@ def _next_step(dense: np.ndarray, params: WalkingParameters, collides: Collides,
     for j in range(top, lowest - 1, -1):
         for pose in _repairs(dense, j, swing, support, params):
             if step_violation(support, pose, swing, params) is None \
-                    and not collides(sole_footprint(pose, params)):
+                    and not collides(sole_footprint(pose, params)) \
+                    and not collides(swing_footprint(feet.of(swing), pose, params)):
                 return j, pose
     at = Pose2D(*(float(v) for v in dense[top]))
     return FootstepFailure(f"no place for the {swing} foot near ({at.x:.2f}, {at.y:.2f}): every "

@@ -95,10 +95,12 @@ SelfCollides = Callable[[np.ndarray], bool]
 """``self_collides(q)``: True if configuration ``q`` (nq,) has two robot links in collision."""
 
 
-WALKING_IK = IkSettings(sole_tolerance=1e-3, enforce_balance=False, max_iterations=6,
+WALKING_IK = IkSettings(sole_tolerance=1e-3, enforce_balance=False, max_iterations=6, damping=1e-3,
                         stall_iterations=2)
 """The IK loop of one sample: no balance polygon (the pattern balances the robot), soles
-within 1 mm and 1 mrad, at most 6 QP steps."""
+within 1 mm and 1 mrad, at most 6 QP steps, damped (1e-3 per rad^2 of step) so that a step
+does not swing the legs through the null space of feet plus CoM, where a leg near straight
+otherwise jumps by 0.1-0.2 rad between samples."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from envmanip_tamp.world.footprint import Footprint, separation
+from envmanip_tamp.world.se2 import compose
 from envmanip_tamp.world.shapes import Pose2D
 from envmanip_tamp.world.walking_params import WalkingParameters
 
@@ -115,6 +116,27 @@ def stance_feet(base: Pose2D, params: WalkingParameters) -> Feet:
 def sole_footprint(pose: Pose2D, params: WalkingParameters) -> Footprint:
     """The floor footprint of a sole plate (``params.foot_size``) at ``pose``."""
     return Footprint.rectangle(pose, params.foot_size[0], params.foot_size[1])
+
+
+SWING_LEAD = 0.0
+"""How far (m) ahead of its toe a swinging leg's floor region reaches (`swing_footprint`).
+The knee and shin lead the foot as the leg swings, but a lead of 0.1 m leaves no footsteps
+out of a stance next to the object just released (``doorway_chair``, ``paper_lab``): the
+legs are checked in 3-D by the whole-body walking motion instead."""
+
+
+def swing_footprint(lift: Pose2D, land: Pose2D, params: WalkingParameters,
+                    lead: float = SWING_LEAD) -> Footprint:
+    """The floor region a swinging leg sweeps from ``lift`` to ``land``: the convex hull of
+    the two sole plates, each lengthened by ``lead`` (m) ahead of its toe (the swing moves
+    the sole along the straight line between them, turning on the way, the shin ahead)."""
+    from envmanip_tamp.backends.pinocchio_robot import convex_hull
+
+    length, width = params.foot_size[0] + lead, params.foot_size[1]
+    plates = [Footprint.rectangle(compose(pose, Pose2D(lead / 2.0, 0.0, 0.0)), length, width).vertices
+              for pose in (lift, land)]
+    hull = convex_hull(np.vstack(plates))
+    return Footprint(tuple(hull.mean(axis=0)), hull)
 
 
 def relative_step(support: Pose2D, swing: Pose2D, swing_side: str) -> tuple[float, float, float]:
