@@ -143,9 +143,16 @@ sys.exit(status)
 
 
 def solve_measured(scene: Path, *options: str, timeout: float = 600) -> tuple[int, float, str]:
-    """Exit status, peak resident memory (GB) and stderr of ``envmanip solve`` in a fresh process."""
-    done = subprocess.run([sys.executable, "-c", DRIVER, "solve", str(DOMAIN), str(scene), "-q", *options],
-                          capture_output=True, text=True, timeout=timeout, check=False)
+    """Exit status, peak resident memory (GB) and stderr of ``envmanip solve`` in a fresh process
+    with a cache folder of its own (what other tests left in the session's cache, such as a
+    reachable-area map built for another grid, is not this run's to load)."""
+    import os
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="envmanip-memory-") as cache:
+        done = subprocess.run([sys.executable, "-c", DRIVER, "solve", str(DOMAIN), str(scene), "-q", *options],
+                              capture_output=True, text=True, timeout=timeout, check=False,
+                              env={**os.environ, "ENVMANIP_CACHE": cache})
     rss_kb = int(done.stderr.strip().splitlines()[-1].split("=", 1)[1])
     return done.returncode, rss_kb * 1024 / GB, done.stderr
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import io
 import logging
-import os
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -25,6 +24,7 @@ import numpy as np
 
 from envmanip_tamp.atomic import remove_stale_temporaries, write_atomic
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
+from envmanip_tamp.resources import cache_root
 from envmanip_tamp.samplers.reach_build import build_reachable_area, mirror_configurations, mirror_joints
 from envmanip_tamp.samplers.reach_map import (
     ALGORITHM_VERSION,
@@ -40,12 +40,8 @@ log = logging.getLogger(__name__)
 
 def default_cache_dir() -> Path:
     """``$ENVMANIP_CACHE``, else ``$XDG_CACHE_HOME/envmanip-tamp``, else
-    ``~/.cache/envmanip-tamp``."""
-    if os.environ.get("ENVMANIP_CACHE"):
-        return Path(os.environ["ENVMANIP_CACHE"])
-    if os.environ.get("XDG_CACHE_HOME"):
-        return Path(os.environ["XDG_CACHE_HOME"]) / "envmanip-tamp"
-    return Path.home() / ".cache" / "envmanip-tamp"
+    ``~/.cache/envmanip-tamp`` (`envmanip_tamp.resources.cache_root`)."""
+    return cache_root()
 
 
 def cache_path(description: RobotDescription, grid: ReachGrid,

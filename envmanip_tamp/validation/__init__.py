@@ -52,6 +52,13 @@ What is checked, per step, in this order (the ``check`` names of a violation in 
   of self collision (PyBullet) [``self_collision``]; then no joint moves more than
   ``MAX_JOINT_STEP`` (0.1 rad, the planner's motion resolution, + ``JOINT_STEP_TOLERANCE``)
   between consecutive vectors [``joint_continuity``].
+- walking patterns (walk and displace steps with walking fields, `docs/contract.md` section
+  3b): footsteps, timeline, ZMP, and the walking joint trajectory vector by vector
+  [``walking_fields``, ``footsteps``, ``zmp``, ``sole_tracking``, ``com_tracking``, ...],
+  see `walking`; such a displace step's posture checks are the walking trajectory's, and the
+  carried object is checked in its last (holding) posture along the path. Without walking
+  fields, a displace step's holding posture (its last vector) keeps the robot's links off the
+  scene at every pose of its base path densified for `HELD_REACH` [``collision``].
 - grasping: at the end of the grasp trajectory every hand of some grasp of the object's
   type is within ``GRASP_TOLERANCE`` of its grasp point [``grasp_point``].
 - the end: no object is still held [``holding``]; the last base pose reaches the goal
@@ -67,8 +74,8 @@ Violations at a step carry its index (0-based) in ``plan.steps``; plan-level one
 The package: `base` (the `Violation`, its `CHECKS`, the tolerances), `paths` (floor geometry:
 base and object paths, rigid holding, range, pushing), `balance` (whole-body trajectories:
 limits, feet, balance, collisions, grasp points), `continuity` (joint continuity inside and
-across steps), `carried` (the carried object in 3-D) and `replay` (the replay of the steps and
-`validate_plan`).
+across steps), `carried` (the carried object in 3-D), `walking` (walking patterns) and `replay`
+(the replay of the steps and `validate_plan`).
 """
 
 from envmanip_tamp.validation.base import (

@@ -5,19 +5,24 @@ In order (the ``check`` names of a violation in brackets):
 
 - [``walking_fields``] the plan has its top-level ``walking`` with the robot's sole and CoM
   height; the step's period is the plan's; its ``zmp``, ``com`` and trajectory rows are one
-  every ``dt`` from 0, as many of each; its last footstep lands before its end.
+  every ``dt`` from 0, as many of each; its timing is possible (below).
 - [``footsteps``] `envmanip_tamp.walking.footstep_check.check_footsteps` from the stance at
   the path's first pose to the stance at its last: the feet alternate, each step within the
   step limits of the support foot and at least one step duration after the one before,
-  every sole plate inside the bounds and clear of the fixed geometry and of the objects
-  where they stand (the carried object left out), both feet on the final stance; carrying,
-  every sole also clears the carried object placed for that footstep's stance
-  (`envmanip_tamp.walking.footstep_check.carried_clear`).
-- [``zmp``] every ``zmp`` row inside the support polygon of its time (the ``sole`` rectangle
-  of the support foot in single support, the hull of both in double support) with
-  `envmanip_tamp.walking.zmp.ZMP_MARGIN`; the support phases are rebuilt from the footsteps
-  (`envmanip_tamp.walking.zmp.support_phases`), and standing transitions to and from the
-  neighbouring steps' postures are held to static balance instead (below).
+  every sole plate and every swing's sweep inside the bounds and clear of the fixed geometry
+  and of the objects where they stand (the carried object left out), both feet on the final
+  stance; carrying, every sole also clears the carried object placed for that footstep's
+  stance (`envmanip_tamp.walking.footstep_check.carried_clear`). A displace step walks with
+  `envmanip_tamp.walking.steps.carrying`'s parameters, as the planner does.
+- [``zmp``] the timeline: the time before the first footstep beyond the start hold and one
+  step is a standing transition from the posture before, the time after the last footstep's
+  double support and settling one into the posture after (`_timeline`). While walking,
+  every ``zmp`` row is inside the support polygon of its time (the ``sole`` rectangle of the
+  support foot in single support, the hull of both in double support) with
+  `envmanip_tamp.walking.zmp.ZMP_MARGIN`; in a standing transition the motion is
+  quasi-static: the CoM accelerates by at most
+  `envmanip_tamp.walking.motion.QUASI_STATIC_ACCELERATION` and the ZMP rows are its floor
+  projection (within `envmanip_tamp.walking.motion.QUASI_STATIC_ZMP`).
 - the trajectory, every vector: [``joint_limit``]; placed with the support foot's sole flat on
   its footstep (the right one in double support), [``sole_tracking``] in double support the
   other sole within `SOLE_TOLERANCE` of its footstep and level, in single support the swing

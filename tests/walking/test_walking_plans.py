@@ -196,3 +196,17 @@ def test_cost_time_plans_with_walking_patterns_and_reports_the_execution_time():
     plan = solve(inputs, strategy="task-graph", cost="time", seed=0, time_limit_s=120.0)
     assert plan.status == "solved" and plan.walking is not None
     assert plan.metrics.cost == pytest.approx(plan.metrics.execution_time_s)
+
+
+def test_the_html_replay_of_a_walking_plan_plays_its_trajectory_and_draws_its_footsteps(solved, tmp_path):
+    from envmanip_tamp.render.html_replay import render_html
+    from envmanip_tamp.render.replay_scene import replay_of
+
+    scene, plan = solved
+    timeline = replay_of(scene, plan).timeline
+    step = walk(plan)
+    assert len(timeline.footsteps) == len(step.walking.footsteps)
+    assert len(timeline.robot) >= len(step.trajectory)  # one key per walking sample at least
+    out = tmp_path / "walk.html"
+    render_html(scene, out, plan=plan)
+    assert out.stat().st_size > 0
