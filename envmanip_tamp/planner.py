@@ -23,7 +23,6 @@ from envmanip_tamp.samplers.walk_planner_names import LATTICE, walk_planners
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import strategy as strategy_named
 from envmanip_tamp.strategies.walking_modes import NONE, PATTERN, WALKING_MODES
-from envmanip_tamp.strategies.walking_patterns import add_walking_patterns
 from envmanip_tamp.symbolic.costs import cost_criterion
 
 log = logging.getLogger(__name__)
@@ -121,6 +120,8 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
         base = None if cost == "time" else make(r.steps)
         plan, why_not = base, None
         if walking == PATTERN:
+            from envmanip_tamp.strategies.walking_patterns import add_walking_patterns  # the walking library
+
             walked = add_walking_patterns(ctx, r.steps, deadline)
             if walked.ok:
                 w = walked.value

@@ -27,7 +27,6 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from envmanip_tamp.backends.ompl_planning import plan_se2
-from envmanip_tamp.backends.pinocchio_robot import convex_hull
 from envmanip_tamp.samplers.base import TimeLimitReached, seconds_left
 from envmanip_tamp.samplers.cspace_grid import build_grid
 from envmanip_tamp.samplers.floor_raster import Body, GridSpec
@@ -66,19 +65,11 @@ TAUT_RESAMPLE_M = 0.10
 that corners are cut between the lattice's waypoints too)."""
 
 
-def carrying_body(robot_footprint: tuple[float, float], shape: Shape, grip: Pose2D,
-                  silhouette: np.ndarray | None = None) -> Body:
+def carrying_body(robot_footprint: tuple[float, float], shape: Shape, grip: Pose2D) -> Body:
     """The robot's walking rectangle (length, width in m, centred on the base) and the footprint
-    of the held object ``shape`` at ``grip`` (its pose in the robot's base frame) as one body;
-    with ``silhouette`` ((M, 2) points in the base frame, m), also their convex hull: the floor
-    projection of the robot in its holding posture, which may lean out of the rectangle."""
+    of the held object ``shape`` at ``grip`` (its pose in the robot's base frame) as one body."""
     robot = Footprint.rectangle(Pose2D(0.0, 0.0, 0.0), float(robot_footprint[0]), float(robot_footprint[1]))
-    parts = [robot, Footprint.of_shape(shape, grip)]
-    if silhouette is not None:
-        hull = convex_hull(np.asarray(silhouette, dtype=float))
-        if len(hull) >= 3 and not np.all(robot.contains_points(hull)):
-            parts.append(Footprint(tuple(hull.mean(axis=0)), hull))
-    return Body(tuple(parts))
+    return Body((robot, Footprint.of_shape(shape, grip)))
 
 
 def segment_valid(valid: Validity, a: Sequence[float], b: Sequence[float], reach: float) -> bool:

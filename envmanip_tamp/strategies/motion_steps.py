@@ -36,7 +36,7 @@ from envmanip_tamp.samplers.walking_world import WalkingValidity
 from envmanip_tamp.samplers.whole_body_ik import HandWorldTarget
 from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequence
 from envmanip_tamp.strategies.context import PlanningContext
-from envmanip_tamp.strategies.walking_patterns import certify_footsteps
+from envmanip_tamp.strategies.walking_modes import PATTERN
 from envmanip_tamp.validation.base import HELD_REACH
 from envmanip_tamp.world.se2 import Pose2D, body_radius, compose, relative, wrap_angle
 
@@ -98,7 +98,9 @@ def walk_to(ctx: PlanningContext, start: Pose2D, goal: Pose2D | GoalRegion, *, e
                          radius_m=body_radius(ctx.scene.robot.footprint))
         if bad is not None:
             return Outcome.fail(Failure.COLLISION, "the last step onto the stance collides")
-    if footsteps:
+    if footsteps and ctx.walking_mode == PATTERN:
+        from envmanip_tamp.strategies.walking_patterns import certify_footsteps  # the walking library
+
         certified = certify_footsteps(ctx, path.as_array(), ignore=ignore)
         if certified is not None and not certified.ok:
             return Outcome.fail(certified.failure, certified.detail)
@@ -163,20 +165,17 @@ def release_at(ctx: PlanningContext, name: str, grasp_q: np.ndarray, stance: Pos
 
 
 def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, a: Pose2D,
-                b: Pose2D, *, deadline: float | None = None, held: np.ndarray | None = None) -> list[Pose2D] | None:
+                b: Pose2D, *, deadline: float | None = None) -> list[Pose2D] | None:
     """A base path from ``a`` to ``b`` along which the robot holding ``name`` (which stood
     at ``source`` when grasped from ``stance``) and the object both stay clear
     (`envmanip_tamp.samplers.carry_path.plan_carry_path`); None if none is found (or before
-    ``deadline``). ``held``: the holding configuration at ``stance`` (pinocchio's, length
-    nq): the robot's floor silhouette in it joins the carried body (the displacement search
-    certifies the path in 3-D, `held_posture_clear`)."""
+    ``deadline``). The holding posture's links are the displacement search's to check in 3-D
+    (`held_posture_check`): a floor silhouette of the posture in the carried body makes carries
+    longer (its hull covers what the arms reach over) for no fewer rejections."""
     if past(deadline):
         return None
     ungrip = relative(stance, source)
     robot_free = WalkingValidity(ctx.walking, (name,), cache=ctx.cache)  # the clearance field decides most
-    silhouette = None
-    if held is not None:
-        silhouette = relative_points(stance, ctx.collision.robot_silhouette(held))
 
     def valid(x: float, y: float, t: float) -> bool:
         return (robot_free(x, y, t)
@@ -188,10 +187,12 @@ def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, 
     (lo_x, lo_y), (hi_x, hi_y) = ctx.scene.bounds
     box = ((max(lo_x, min(a.x, b.x) - reach), max(lo_y, min(a.y, b.y) - reach)),
            (min(hi_x, max(a.x, b.x) + reach), min(hi_y, max(a.y, b.y) + reach)))
-    body = carrying_body(ctx.scene.robot.footprint, ctx.scene.movable_named(name).type.shape, ungrip, silhouette)
+    body = carrying_body(ctx.scene.robot.footprint, ctx.scene.movable_named(name).type.shape, ungrip)
     path = plan_carry_path(ctx.walking.obstacle_footprints(ignore=(name,)), ctx.scene.bounds, body, a, b, box,
                            valid, deadline=deadline)
-    if path is not None:
+    if path is not None and ctx.walking_mode == PATTERN:
+        from envmanip_tamp.strategies.walking_patterns import certify_footsteps  # the walking library
+
         certified = certify_footsteps(ctx, np.array([p.as_tuple() for p in path]), carried=(name, ungrip))
         if certified is not None and not certified.ok:
             return None
@@ -203,6 +204,18 @@ def relative_points(frame: Pose2D, points: np.ndarray) -> np.ndarray:
     c, s = math.cos(frame.yaw), math.sin(frame.yaw)
     d = np.asarray(points, dtype=float) - (frame.x, frame.y)
     return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+
+
+def held_posture_check(ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D):
+    """The displacement search's ``posture_free`` for the robot holding ``name`` in ``held``
+    (at ``stance``): `held_posture_clear` along a carry's base path, or None when the posture's
+    floor silhouette stays inside the walking footprint (the footprint's own checks then
+    cover the robot)."""
+    length, width = ctx.scene.robot.footprint
+    local = relative_points(stance, ctx.collision.robot_silhouette(held))
+    if np.all(np.abs(local[:, 0]) <= length / 2.0) and np.all(np.abs(local[:, 1]) <= width / 2.0):
+        return None
+    return lambda path: held_posture_clear(ctx, name, held, stance, path)
 
 
 def held_posture_clear(ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D,

@@ -55,7 +55,7 @@ from envmanip_tamp.strategies.motion_steps import (
     STRAIGHT_STANCE_BUDGET,
     fmt_pose,
     heading_towards,
-    held_posture_clear,
+    held_posture_check,
     near,
     out_of_time,
     plan_carry,
@@ -131,9 +131,9 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
             robot_free=lambda p, n=name: not ctx.collision.footprint_collides(p, ignore=(n,)),
             corridors=[corridor], budget=DISPLACEMENT_BUDGET.until(deadline), release_free=can_release,
             robot_radius=body_radius(ctx.scene.robot.footprint),
-            plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose, q=grasp_q: plan_carry(
-                ctx, n, src, st, a, b, deadline=deadline, held=q),
-            posture_free=lambda path, n=name, st=s.pose, q=grasp_q: held_posture_clear(ctx, n, q, st, path))
+            plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose: plan_carry(ctx, n, src, st, a, b,
+                                                                                    deadline=deadline),
+            posture_free=held_posture_check(ctx, name, grasp_q, s.pose))
         if not displacement.ok:
             return Outcome.fail(displacement.failure, f"displacement of {name}: {displacement.detail}")
         d = displacement.value

@@ -38,7 +38,7 @@ from envmanip_tamp.strategies.motion_steps import (
     STRAIGHT_MOTION_BUDGET,
     STRAIGHT_STANCE_BUDGET,
     heading_towards,
-    held_posture_clear,
+    held_posture_check,
     near,
     plan_carry,
     reach_at,
@@ -322,9 +322,8 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
             robot_free=lambda p: not ctx.collision.footprint_collides(p, ignore=(obj,)),
             corridors=corridors, budget=DISPLACEMENT_BUDGET.until(world.deadline), release_free=can_release,
             robot_radius=body_radius(ctx.scene.robot.footprint),
-            plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline,
-                                               held=grasp_q),
-            posture_free=lambda path: held_posture_clear(ctx, obj, grasp_q, conf.pose, path),
+            plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline),
+            posture_free=held_posture_check(ctx, obj, grasp_q, conf.pose),
             planned_carries=PLANNED_CARRIES * (1 + attempt))
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)
