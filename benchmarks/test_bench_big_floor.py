@@ -15,33 +15,21 @@ speed, nothing allocated.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 import yaml
 
 from envmanip_tamp.samplers.memory_budget import GB, estimate_memory
 from tests.conftest import DOMAIN, REPO, SCENES
+from tests.measure import run_measured
 
 OFFICE = REPO / "tests" / "fixtures" / "scenes" / "office_60x40.yaml"
 
-DRIVER = """
-import resource, sys
-from envmanip_tamp.cli import main
-try:
-    status = main(sys.argv[1:])
-finally:
-    print(f"peak_rss_kb={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", file=sys.stderr)
-sys.exit(status)
-"""
-
-
 def _solve(scene, *options: str) -> dict:
-    done = subprocess.run([sys.executable, "-c", DRIVER, "solve", str(DOMAIN), str(scene), "-q", *options],
-                          capture_output=True, text=True, check=False)
-    rss_kb = int(done.stderr.strip().splitlines()[-1].split("=", 1)[1])
-    return {"status": done.returncode, "rss_gb": rss_kb * 1024 / GB, "stderr": done.stderr}
+    status, peak_gib, stderr = run_measured(["solve", str(DOMAIN), str(scene), "-q", *options])
+    return {"status": status, "rss_gb": peak_gib * 2**30 / GB, "stderr": stderr}
+
+
 
 
 @pytest.mark.parametrize("strategy", ["task-graph", "backtrack"])

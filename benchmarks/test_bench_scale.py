@@ -15,36 +15,22 @@ walls scenes are measured against the same bounds.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from tests.conftest import DOMAIN, SCENES
-
-# solve in this process, then report its peak RSS (kB on Linux) on the last line of stderr
-DRIVER = """
-import resource, sys
-from envmanip_tamp.cli import main
-try:
-    status = main(sys.argv[1:])
-finally:
-    print(f"peak_rss_kb={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", file=sys.stderr)
-sys.exit(status)
-"""
+from tests.measure import run_measured
 
 ROUNDS = {"clutter_10": 3, "clutter_30": 3, "clutter_100": 3, "clutter_300": 1, "walls_100": 3, "walls_300": 1}
 """Rounds per scene (``scenes/scaling/NAME.yaml``): the 300-object scenes once (they are the slow ones)."""
 
 
 def _solve(scene: str, plan_path) -> dict:
-    done = subprocess.run(
-        [sys.executable, "-c", DRIVER, "solve", str(DOMAIN), str(SCENES / "scaling" / scene),
-         "--strategy", "task-graph", "--cost", "distance", "--seed", "0", "--time-limit", "300", "-q",
-         "-o", str(plan_path)],
-        capture_output=True, text=True, check=False)
-    assert done.returncode == 0, done.stderr[-2000:]
-    rss_kb = int(done.stderr.strip().splitlines()[-1].split("=", 1)[1])
+    status, peak_gib, stderr = run_measured(
+        ["solve", str(DOMAIN), str(SCENES / "scaling" / scene), "--strategy", "task-graph", "--cost", "distance",
+         "--seed", "0", "--time-limit", "300", "-q", "-o", str(plan_path)], own_cache=False)
+    assert status == 0, stderr[-2000:]
+    rss_kb = peak_gib * 1024 * 1024
     plan = json.loads(plan_path.read_text())
     return {"rss_kb": rss_kb, "plan": plan}
 

@@ -6,8 +6,6 @@ floor within the bound is planned, its peak resident memory within the bound too
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -18,6 +16,7 @@ from envmanip_tamp.cli import main
 from envmanip_tamp.samplers import grid_labels, memory_budget, walking_cache, walking_lattice
 from envmanip_tamp.samplers.memory_budget import GB, estimate_memory
 from tests.conftest import DOMAIN, SCENES
+from tests.measure import run_measured
 
 SMALL = SCENES / "free_walk.yaml"
 OFFICE = Path(__file__).resolve().parent / "fixtures" / "scenes" / "office_60x40.yaml"
@@ -131,30 +130,10 @@ def test_under_a_limit_the_walking_cache_keeps_no_more_than_the_estimate_leaves_
 
 # --- peak memory of whole runs (subprocesses) ---------------------------------------------------
 
-DRIVER = """
-import resource, sys
-from envmanip_tamp.cli import main
-try:
-    status = main(sys.argv[1:])
-finally:
-    print(f"peak_rss_kb={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", file=sys.stderr)
-sys.exit(status)
-"""
-
-
 def solve_measured(scene: Path, *options: str, timeout: float = 600) -> tuple[int, float, str]:
     """Exit status, peak resident memory (GB) and stderr of ``envmanip solve`` in a fresh process
-    with a cache folder of its own (what other tests left in the session's cache, such as a
-    reachable-area map built for another grid, is not this run's to load)."""
-    import os
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="envmanip-memory-") as cache:
-        done = subprocess.run([sys.executable, "-c", DRIVER, "solve", str(DOMAIN), str(scene), "-q", *options],
-                              capture_output=True, text=True, timeout=timeout, check=False,
-                              env={**os.environ, "ENVMANIP_CACHE": cache})
-    rss_kb = int(done.stderr.strip().splitlines()[-1].split("=", 1)[1])
-    return done.returncode, rss_kb * 1024 / GB, done.stderr
+    (`tests.measure.run_measured`)."""
+    return run_measured(["solve", str(DOMAIN), str(scene), "-q", *options], timeout=timeout)
 
 
 @pytest.mark.slow  # a subprocess run
