@@ -74,3 +74,32 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     else:
         os.environ["ENVMANIP_CACHE"] = before
     shutil.rmtree(folder, ignore_errors=True)
+
+
+# --- a folder that refuses new files -----------------------------------------------------------
+
+@pytest.fixture
+def read_only_folder(tmp_path, monkeypatch):
+    """A folder that refuses new files, as a read-only mount does: chmod 0500, and, as root
+    writes through the permission bits, the mount's `OSError` (EROFS) injected where
+    `envmanip_tamp.atomic` creates a file in it. Writable again after the test."""
+    import errno
+
+    from envmanip_tamp import atomic
+
+    folder = tmp_path / "readonly"
+    folder.mkdir()
+    folder.chmod(0o500)
+    if os.geteuid() == 0:
+        real_open = os.open
+
+        def read_only(path, flags, *args):
+            if Path(path).parent == folder and flags & os.O_CREAT:
+                raise OSError(errno.EROFS, "Read-only file system", str(path))
+            return real_open(path, flags, *args)
+
+        monkeypatch.setattr(atomic.os, "open", read_only)
+    try:
+        yield folder
+    finally:
+        folder.chmod(0o700)

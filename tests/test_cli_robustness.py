@@ -171,28 +171,13 @@ def test_an_output_that_is_a_folder_is_refused_before_planning(monkeypatch, tmp_
     assert list(out.iterdir()) == []
 
 
-def test_an_output_folder_that_refuses_new_files_is_refused_before_planning(monkeypatch, tmp_path, capsys):
-    """A read-only folder (chmod, which root ignores, so the refusal is also injected where
-    the check creates its probe file: the same `OSError` a read-only mount gives)."""
-    folder = tmp_path / "readonly"
-    folder.mkdir()
-    folder.chmod(0o500)
-    if os.geteuid() == 0:  # root writes through the permission bits: make the probe fail as a mount would
-        real_open = os.open
-
-        def read_only(path, flags, *args):
-            if Path(path).parent == folder and flags & os.O_CREAT:
-                raise OSError(errno.EROFS, "Read-only file system", str(path))
-            return real_open(path, flags, *args)
-
-        monkeypatch.setattr(atomic.os, "open", read_only)
-    out = folder / "plan.json"
-    try:
-        line = _refused_before_planning(["solve", str(DOMAIN), str(SMALL), "-o", str(out)], monkeypatch, capsys)
-        assert line.startswith(f"error: {out}: -o: cannot write in its folder:")
-        assert list(folder.iterdir()) == []
-    finally:
-        folder.chmod(0o700)
+def test_an_output_folder_that_refuses_new_files_is_refused_before_planning(read_only_folder, monkeypatch,
+                                                                           capsys):
+    """A read-only folder (`tests.conftest.read_only_folder`)."""
+    out = read_only_folder / "plan.json"
+    line = _refused_before_planning(["solve", str(DOMAIN), str(SMALL), "-o", str(out)], monkeypatch, capsys)
+    assert line.startswith(f"error: {out}: -o: cannot write in its folder:")
+    assert list(read_only_folder.iterdir()) == []
 
 
 # --- a full disk -------------------------------------------------------------------------------

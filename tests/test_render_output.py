@@ -4,13 +4,8 @@ and nothing written."""
 
 from __future__ import annotations
 
-import errno
-import os
-from pathlib import Path
-
 import pytest
 
-from envmanip_tamp import atomic
 from envmanip_tamp.cli import main
 from tests.conftest import SCENES
 
@@ -32,29 +27,12 @@ def refused(argv: list[str], capsys) -> str:
     return lines[0]
 
 
-def test_render_into_a_folder_that_refuses_new_files_is_refused_before_work(no_work, monkeypatch, tmp_path,
-                                                                            capsys):
-    """A read-only folder (chmod, and, as root ignores it, the refusal a read-only mount gives
-    injected where the check creates its probe file)."""
-    folder = tmp_path / "readonly"
-    folder.mkdir()
-    folder.chmod(0o500)
-    if os.geteuid() == 0:
-        real_open = os.open
-
-        def read_only(path, flags, *args):
-            if Path(path).parent == folder and flags & os.O_CREAT:
-                raise OSError(errno.EROFS, "Read-only file system", str(path))
-            return real_open(path, flags, *args)
-
-        monkeypatch.setattr(atomic.os, "open", read_only)
-    out = folder / "scene.png"
-    try:
-        line = refused(["render", str(SMALL), "-o", str(out)], capsys)
-        assert line.startswith(f"error: {out}: -o: cannot write in its folder:")
-        assert list(folder.iterdir()) == []
-    finally:
-        folder.chmod(0o700)
+def test_render_into_a_folder_that_refuses_new_files_is_refused_before_work(no_work, read_only_folder, capsys):
+    """A read-only folder (`tests.conftest.read_only_folder`)."""
+    out = read_only_folder / "scene.png"
+    line = refused(["render", str(SMALL), "-o", str(out)], capsys)
+    assert line.startswith(f"error: {out}: -o: cannot write in its folder:")
+    assert list(read_only_folder.iterdir()) == []
 
 
 def test_render_into_a_missing_folder_is_refused_before_work(no_work, tmp_path, capsys):

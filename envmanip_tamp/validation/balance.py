@@ -138,7 +138,12 @@ class BodyChecks:
         if margin < MIN_MARGIN:
             return Violation(i, "balance", f"vector {k}: CoM {margin * 100:.2f} cm inside the "
                              f"support polygon, {MIN_MARGIN * 100:.1f} cm needed")
-        hits = self.fcl.robot_collisions(q, ignore=(handled,))
+        return self.collisions(i, k, q, (handled,))
+
+    def collisions(self, i: int, k: int, q: np.ndarray, ignore: tuple[str, ...]) -> Violation | None:
+        """[``collision``, ``self_collision``] configuration ``q`` (vector ``k`` of step ``i``)
+        keeps the robot's links off the scene (``ignore`` left out) and off each other."""
+        hits = self.fcl.robot_collisions(q, ignore=ignore)
         if hits:
             return Violation(i, "collision", f"vector {k}: the robot touches {', '.join(hits)}")
         pairs = self.self_collisions(q)

@@ -233,12 +233,9 @@ def _trajectory(body: BodyChecks, i: int, step: WalkStep | DisplaceStep, joints:
             if margin < MIN_MARGIN:
                 return Violation(i, "balance", f"vector {k} (standing): CoM {margin * 100:.2f} cm inside "
                                  f"the support polygon, {MIN_MARGIN * 100:.1f} cm needed")
-        hits = body.fcl.robot_collisions(q, ignore=ignore)
-        if hits:
-            return Violation(i, "collision", f"vector {k}: the robot touches {', '.join(hits)}")
-        pairs = body.self_collisions(q)
-        if pairs:
-            return Violation(i, "self_collision", f"vector {k}: {pairs}")
+        found = body.collisions(i, k, q, ignore)
+        if found is not None:
+            return found
     return None
 
 

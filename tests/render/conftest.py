@@ -33,6 +33,16 @@ def paper_lab_plan():
 
 
 @pytest.fixture(scope="session")
+def paper_lab_page(paper_lab, paper_lab_plan, tmp_path_factory) -> Path:
+    """The HTML replay of paper_lab with its plan, written once for the session."""
+    from envmanip_tamp.render.html_replay import render_html
+
+    out = tmp_path_factory.mktemp("html") / "paper_lab.html"
+    render_html(paper_lab, out, plan=paper_lab_plan)
+    return out
+
+
+@pytest.fixture(scope="session")
 def artifacts() -> Path:
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     return ARTIFACTS

@@ -11,29 +11,22 @@ import pinocchio as pin
 import pytest
 
 from envmanip_tamp.backends.visual_geometry import _visual as urdf_visual
-from envmanip_tamp.render.html_replay import _Commands, _mesh_geometry, _visual, render_html, replay_html
+from envmanip_tamp.render.html_replay import _Commands, _mesh_geometry, _visual, replay_html
 from envmanip_tamp.render.replay_scene import replay_of
 
 MAX_HTML_BYTES = 10_000_000
 """The issue's bound for paper_lab with its plan."""
 
 
-@pytest.fixture(scope="module")
-def page(paper_lab, paper_lab_plan, tmp_path_factory):
-    out = tmp_path_factory.mktemp("html") / "paper_lab.html"
-    render_html(paper_lab, out, plan=paper_lab_plan)
-    return out
-
-
-def test_the_page_of_paper_lab_with_its_plan_is_one_file_under_10_mb(page):
-    assert page.stat().st_size <= MAX_HTML_BYTES
-    text = page.read_text(encoding="utf-8")
+def test_the_page_of_paper_lab_with_its_plan_is_one_file_under_10_mb(paper_lab_page):
+    assert paper_lab_page.stat().st_size <= MAX_HTML_BYTES
+    text = paper_lab_page.read_text(encoding="utf-8")
     assert not re.search(r"<(script|link|img|iframe)\b[^>]*\b(src|href)=", text)  # nothing to fetch
     assert "MeshCat.Viewer" in text and "window.envmanipReplay" in text
 
 
-def test_the_page_holds_every_step_of_the_plan_with_its_pddl(page, paper_lab_plan):
-    text = page.read_text(encoding="utf-8")
+def test_the_page_holds_every_step_of_the_plan_with_its_pddl(paper_lab_page, paper_lab_plan):
+    text = paper_lab_page.read_text(encoding="utf-8")
     spans = re.search(r"const spans = (\[.*?\]);\n", text).group(1)
     for step in paper_lab_plan.steps:
         assert step.pddl.replace("/", "\\/") in spans or step.pddl in spans

@@ -13,22 +13,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from envmanip_tamp.render.html_replay import render_html
-
 VIEWPORT = {"width": 800, "height": 560}
 MARGIN_PX = 40
 """Pixels around the projected robot and object that the compared region includes."""
 
 
 @pytest.fixture(scope="module")
-def page_file(paper_lab, paper_lab_plan, tmp_path_factory):
-    out = tmp_path_factory.mktemp("browser") / "paper_lab.html"
-    render_html(paper_lab, out, plan=paper_lab_plan)
-    return out
-
-
-@pytest.fixture(scope="module")
-def opened(browser, page_file):
+def opened(browser, paper_lab_page):
     """The replay open in a page (one load for the module's tests: loading takes seconds in a
     software-rendered browser), with what it tried to fetch and the errors it logged."""
     page = browser.new_page(viewport=VIEWPORT)
@@ -46,7 +37,7 @@ def opened(browser, page_file):
             request_route.abort()
 
     page.route("**/*", route)
-    page.goto(page_file.as_uri())
+    page.goto(paper_lab_page.as_uri())
     page.wait_for_function("window.envmanipReplay !== undefined")
     yield page, attempted, errors
     page.close()
