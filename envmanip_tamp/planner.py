@@ -92,44 +92,43 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
     try:
         result = search(ctx, cost, deadline=deadline)
         elapsed = time.perf_counter() - started
+
+        def counts() -> dict:
+            return {"sampler_calls": ctx.stats.calls(),
+                    "sampler_successes": {n: c.successes for n, c in ctx.stats.counters.items()}}
+
+        def unsolved(status: str, reason: str, seconds: float) -> Plan:
+            return Plan(status=status, reason=reason, metrics=Metrics(planning_time_s=seconds, **counts()), **common)
+
         if result.status != "solved":
-            return Plan(status=result.status, reason=result.reason,
-                        metrics=Metrics(planning_time_s=elapsed, sampler_calls=ctx.stats.calls(),
-                                        sampler_successes={n: c.successes
-                                                           for n, c in ctx.stats.counters.items()}),
-                        **common)
+            return unsolved(result.status, result.reason, elapsed)
         r = result.refinement
         totals = {"walk-distance": r.walk_distance, "workload": r.workload, "displacements": len(r.displaced)}
 
-        def make(steps, summary=None, extra=None, elapsed=elapsed) -> Plan:
-            extra = extra or {}
+        def make(walked=None) -> Plan:
+            """The solved plan: base paths only, or with the walking patterns of ``walked``."""
+            if walked is None:
+                steps, summary, extra, seconds = r.steps, None, {}, elapsed
+            else:
+                steps, summary, seconds = walked.steps, walked.summary, time.perf_counter() - started
+                extra = {"footsteps": walked.footsteps, "execution_time_s": walked.execution_time_s}
+            values = {**totals, "execution-time": extra.get("execution_time_s", 0.0)}
             return Plan(status="solved", displaced=r.displaced, steps=steps, walking=summary,
-                        metrics=Metrics(cost=cost_criterion(cost).plan_cost({**totals, **extra.pop("totals", {})}),
-                                        walk_distance=r.walk_distance, workload=r.workload,
-                                        planning_time_s=elapsed, sampler_calls=ctx.stats.calls(),
-                                        sampler_successes={n: c.successes for n, c in ctx.stats.counters.items()},
-                                        **extra),
+                        metrics=Metrics(cost=cost_criterion(cost).plan_cost(values), walk_distance=r.walk_distance,
+                                        workload=r.workload, planning_time_s=seconds, **counts(), **extra),
                         **common)
 
-        def unsolved(status: str, reason: str) -> Plan:
-            return Plan(status=status, reason=reason,
-                        metrics=Metrics(planning_time_s=time.perf_counter() - started, sampler_calls=ctx.stats.calls(),
-                                        sampler_successes={n: c.successes for n, c in ctx.stats.counters.items()}),
-                        **common)
-
-        base = None if cost == "time" else make(r.steps)
+        base = None if cost == "time" else make()
         plan, why_not = base, None
         if walking == PATTERN:
             from envmanip_tamp.strategies.walking_patterns import add_walking_patterns  # the walking library
 
             walked = add_walking_patterns(ctx, r.steps, deadline)
             if walked.ok:
-                w = walked.value
-                plan = make(w.steps, w.summary, {"footsteps": w.footsteps, "execution_time_s": w.execution_time_s,
-                                                 "totals": {"execution-time": w.execution_time_s}},
-                            elapsed=time.perf_counter() - started)
+                plan = make(walked.value)
             elif walked.failure is Failure.BUDGET:
-                return unsolved("timeout", f"the time limit ran out making the walking patterns: {walked.detail}")
+                return unsolved("timeout", f"the time limit ran out making the walking patterns: {walked.detail}",
+                                time.perf_counter() - started)
             else:
                 why_not = walked.detail
         violation = None
@@ -138,7 +137,8 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
             if violation is not None and violation.check in WALKING_CHECKS:
                 why_not, plan, violation = f"its walking patterns fail validation: {violation}", base, None
         if plan is None:
-            return unsolved("failed", f"--cost time needs walking patterns, and the plan found has none: {why_not}")
+            return unsolved("failed", f"--cost time needs walking patterns, and the plan found has none: {why_not}",
+                            time.perf_counter() - started)
         if why_not is not None:  # the plan stands on its base paths; its walks have no walking motion
             log.warning("no walking patterns, the plan has base paths only: %s", why_not)
         if plan.walking is None:

@@ -36,10 +36,9 @@ from envmanip_tamp.strategies.walking_modes import PATTERN
 from envmanip_tamp.walking.footstep_check import carried_clear
 from envmanip_tamp.walking.footsteps import FootstepFailure, FootstepPlan, plan_footsteps
 from envmanip_tamp.walking.pattern import HeldMass, walking_pattern
-from envmanip_tamp.walking.steps import Collides, carrying
+from envmanip_tamp.walking.steps import Collides, carrying, obstacle_test
 from envmanip_tamp.walking.zmp import ZMP_MARGIN, walking_start
-from envmanip_tamp.world.footprint import Footprint, separation
-from envmanip_tamp.world.se2 import Pose2D, compose, relative
+from envmanip_tamp.world.se2 import Pose2D, relative
 from envmanip_tamp.world.walking_params import WalkingParameters
 
 log = logging.getLogger(__name__)
@@ -57,28 +56,16 @@ def lifted(ctx: PlanningContext, name: str) -> bool:
 def sole_test(ctx: PlanningContext, path: np.ndarray, ignore: Sequence[str] = ()) -> Collides:
     """A sole footprint's collision test along ``path`` ((N, 3) x, y, yaw): the fixed
     geometry and the objects where they stand now (``ignore`` left out), and the floor's
-    bounds; only obstacles within `SOLE_REACH` of the path's bounding box are kept."""
+    bounds (`envmanip_tamp.walking.steps.obstacle_test`); only obstacles within `SOLE_REACH` of
+    the path's bounding box are kept."""
     lo = path[:, :2].min(axis=0) - SOLE_REACH
     hi = path[:, :2].max(axis=0) + SOLE_REACH
-    near: list[Footprint] = []
+    near = []
     for footprint in ctx.walking.obstacle_footprints(ignore=tuple(ignore)):
         x0, y0, x1, y1 = footprint.bounds()
         if x1 >= lo[0] and x0 <= hi[0] and y1 >= lo[1] and y0 <= hi[1]:
             near.append(footprint)
-    (bx0, by0), (bx1, by1) = ctx.scene.bounds
-
-    def collides(sole: Footprint) -> bool:
-        if not sole.inside_rectangle((bx0, by0), (bx1, by1)):
-            return True
-        return any(separation(sole, obstacle) < 0.0 for obstacle in near)
-
-    return collides
-
-
-def carried_footprint(ctx: PlanningContext, name: str, ungrip: Pose2D):
-    """``base -> footprint`` of ``name`` held at ``ungrip`` (its pose in the base frame)."""
-    shape = ctx.scene.movable_named(name).type.shape
-    return lambda base: Footprint.of_shape(shape, compose(base, ungrip))
+    return obstacle_test(near, ctx.scene.bounds)
 
 
 def footsteps_along(ctx: PlanningContext, path: np.ndarray, *, ignore: Sequence[str] = (),
@@ -95,7 +82,8 @@ def footsteps_along(ctx: PlanningContext, path: np.ndarray, *, ignore: Sequence[
         return Outcome.fail(Failure.COLLISION, f"no footsteps along the walk: {result.reason} "
                                                f"near ({result.at.x:.2f}, {result.at.y:.2f})")
     if carried is not None:
-        bad = carried_clear(result.footsteps, params, carried_footprint(ctx, *carried))
+        name, grip = carried
+        bad = carried_clear(result.footsteps, params, ctx.scene.movable_named(name).type.shape, grip)
         if bad is not None:
             return Outcome.fail(Failure.COLLISION, f"no footsteps along the carry: {bad}")
     return Outcome.success(result)

@@ -52,10 +52,18 @@ from envmanip_tamp.walking.footstep_check import carried_clear, check_footsteps
 from envmanip_tamp.walking.footsteps import START_HOLD
 from envmanip_tamp.walking.motion import QUASI_STATIC_ACCELERATION, QUASI_STATIC_ZMP, placed_on
 from envmanip_tamp.walking.pattern import SETTLE
-from envmanip_tamp.walking.steps import Feet, Footstep, carrying, other, stance_feet, support_states
+from envmanip_tamp.walking.steps import (
+    Feet,
+    Footstep,
+    carrying,
+    obstacle_test,
+    other,
+    stance_feet,
+    support_states,
+)
 from envmanip_tamp.walking.zmp import ZMP_MARGIN, SupportPhase, support_phases, zmp_margin
-from envmanip_tamp.world.footprint import Footprint, separation
-from envmanip_tamp.world.se2 import Pose2D, compose, relative
+from envmanip_tamp.world.footprint import Footprint
+from envmanip_tamp.world.se2 import Pose2D, relative
 
 SOLE_TOLERANCE = 0.005
 """How far (m) a grounded sole may be from its footstep (issue 11: 5 mm)."""
@@ -95,7 +103,7 @@ def check_walking(body: BodyChecks, plan: Plan, i: int, step: WalkStep | Displac
     if problem is None and isinstance(step, DisplaceStep):
         ungrip = relative(Pose2D(*step.path[0]), Pose2D(*step.object_path[0]))
         shape = scene.movable_named(step.object).type.shape
-        problem = carried_clear(footsteps, params, lambda base: Footprint.of_shape(shape, compose(base, ungrip)))
+        problem = carried_clear(footsteps, params, shape, ungrip)
     if problem is not None:
         return Violation(i, "footsteps", problem)
     joints = np.asarray(step.trajectory, dtype=float)
@@ -175,19 +183,7 @@ def _sole_test(body: BodyChecks, poses: dict[str, tuple[float, float, float]], c
     obstacles = [Footprint.of_shape(f.shape, f.pose) for f in scene.fixed]
     obstacles += [Footprint.of_shape(obj.type.shape, Pose2D(*poses[obj.name]))
                   for obj in scene.movable if obj.name != carried]
-    lower, upper = scene.bounds
-
-    def collides(sole: Footprint) -> bool:
-        if not sole.inside_rectangle(tuple(lower), tuple(upper)):
-            return True
-        x0, y0, x1, y1 = sole.bounds()
-        for obstacle in obstacles:
-            a0, b0, a1, b1 = obstacle.bounds()
-            if a1 >= x0 and a0 <= x1 and b1 >= y0 and b0 <= y1 and separation(sole, obstacle) < 0.0:
-                return True
-        return False
-
-    return collides
+    return obstacle_test(obstacles, scene.bounds)
 
 
 def _trajectory(body: BodyChecks, i: int, step: WalkStep | DisplaceStep, joints: np.ndarray,

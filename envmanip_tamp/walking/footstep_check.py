@@ -8,7 +8,7 @@ sequence is valid), so a validator can report it and a test can make each check 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 from envmanip_tamp.walking.steps import (
     LIMIT_TOLERANCE,
@@ -22,7 +22,8 @@ from envmanip_tamp.walking.steps import (
     swing_footprint,
 )
 from envmanip_tamp.world.footprint import Footprint, separation
-from envmanip_tamp.world.shapes import Pose2D
+from envmanip_tamp.world.se2 import compose
+from envmanip_tamp.world.shapes import Pose2D, Shape
 from envmanip_tamp.world.walking_params import WalkingParameters
 
 STANCE_TOLERANCE = 1e-6
@@ -78,17 +79,18 @@ def implied_base(sole: Pose2D, side: str, params: WalkingParameters) -> Pose2D:
     return Pose2D(sole.x - c * params.sole_forward + s * dy, sole.y - s * params.sole_forward - c * dy, sole.yaw)
 
 
-def carried_clear(footsteps: Sequence[Footstep], params: WalkingParameters,
-                  carried_at: Callable[[Pose2D], Footprint]) -> str | None:
+def carried_clear(footsteps: Sequence[Footstep], params: WalkingParameters, shape: Shape,
+                  grip: Pose2D) -> str | None:
     """The first footstep whose sole plate overlaps the carried object, or ``None``.
 
-    ``carried_at(base)``: the object's floor footprint when the robot's base stands at
-    ``base``. The object moves rigidly with the base; at each footstep it is placed for the
-    base that footstep's stance implies (:func:`implied_base`), and must clear that sole.
+    The object of ``shape`` is held at ``grip``, its pose in the robot's base frame, and moves
+    rigidly with the base; at each footstep it is placed for the base that footstep's stance
+    implies (:func:`implied_base`), and must clear that sole.
     """
     for k, step in enumerate(footsteps):
         sole = sole_footprint(step.pose, params)
-        if separation(sole, carried_at(implied_base(step.pose, step.side, params))) < 0.0:
+        held = Footprint.of_shape(shape, compose(implied_base(step.pose, step.side, params), grip))
+        if separation(sole, held) < 0.0:
             return (f"footstep {k} ({step.side}): the sole at ({step.pose.x:.3f}, {step.pose.y:.3f}) "
                     "touches the carried object")
     return None

@@ -85,17 +85,6 @@ class FootstepPlan:
         return self.footsteps[-1].t if self.footsteps else 0.0
 
 
-def delayed(plan: FootstepPlan, seconds: float) -> FootstepPlan:
-    """``plan`` with every footstep landing ``seconds`` (s, >= 0) later: room for a
-    standing transition before the first step."""
-    if seconds < 0.0:
-        raise ValueError(f"delay: expected seconds >= 0, got {seconds}")
-    if seconds == 0.0:
-        return plan
-    steps = tuple(Footstep(f.side, f.pose, round(f.t + seconds, 9)) for f in plan.footsteps)
-    return FootstepPlan(steps, plan.start, plan.stance)
-
-
 @dataclass(frozen=True, slots=True)
 class FootstepFailure:
     """No footstep sequence was found: ``reason`` says why, ``at`` is the path pose (x, y,

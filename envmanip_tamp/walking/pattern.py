@@ -83,17 +83,14 @@ def walking_pattern(footsteps: Sequence[Footstep], start: Feet, params: WalkingP
                     load: HeldMass | None = None, dt: float = PLAN_PERIOD,
                     control_dt: float = CONTROL_PERIOD, preview: float = PREVIEW_TIME,
                     settle: float = SETTLE, start_com: tuple[float, float] | None = None,
-                    end_com: tuple[float, float] | None = None, lead: float = 0.0,
-                    tail: float = 0.0) -> WalkingPattern:
+                    end_com: tuple[float, float] | None = None) -> WalkingPattern:
     """The pattern of walking ``footsteps`` from the ``start`` feet (see the module docstring).
 
     dt: output period (s); control_dt: control period of the preview controller (s);
     preview: horizon (s); settle: standing time (s) at the end; load: a held object.
     start_com, end_com: the robot's own CoM (x, y; m) in the postures the walk begins and
     ends in (default: above the feet's midpoint); the pattern starts at rest there and
-    comes to rest there. lead, tail: seconds of standing transition from ``start_com`` to
-    the feet's midpoint and back to ``end_com``
-    (`envmanip_tamp.walking.zmp.support_phases`).
+    comes to rest there.
     """
     yaw = _walking_yaw(footsteps, start, np.array([0.0, float(footsteps[-1].t) if footsteps else 0.0]))
     height, share, local = params.com_height, 0.0, np.zeros(2)
@@ -103,7 +100,7 @@ def walking_pattern(footsteps: Sequence[Footstep], start: Feet, params: WalkingP
         local = np.array([load.position[0] - params.sole_forward, load.position[1]])
     phases = support_phases(footsteps, start, params, settle,
                             start_point=combined_com(start_com, float(yaw[0]), params, load),
-                            end_point=combined_com(end_com, float(yaw[-1]), params, load), lead=lead, tail=tail)
+                            end_point=combined_com(end_com, float(yaw[-1]), params, load))
     reference = zmp_reference(phases, control_dt)
     times = reference[:, 0]
     offset = np.zeros((len(times), 2))
@@ -147,11 +144,6 @@ def combined_com(com: tuple[float, float] | None, yaw: float, params: WalkingPar
     lx, ly = load.position[0] - params.sole_forward, load.position[1]
     c, s = math.cos(yaw), math.sin(yaw)
     return (float(com[0]) + share * (c * lx - s * ly), float(com[1]) + share * (s * lx + c * ly))
-
-
-def start_yaw(start: Feet) -> float:
-    """The body's heading (rad) standing on ``start``: the mean yaw of the feet."""
-    return _mean_yaw(start)
 
 
 def _walking_yaw(footsteps: Sequence[Footstep], start: Feet, times: np.ndarray) -> np.ndarray:

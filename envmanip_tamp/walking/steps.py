@@ -16,7 +16,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from envmanip_tamp.world.footprint import Footprint, separation
-from envmanip_tamp.world.se2 import compose
 from envmanip_tamp.world.shapes import Pose2D
 from envmanip_tamp.world.walking_params import WalkingParameters
 
@@ -118,23 +117,34 @@ def sole_footprint(pose: Pose2D, params: WalkingParameters) -> Footprint:
     return Footprint.rectangle(pose, params.foot_size[0], params.foot_size[1])
 
 
-SWING_LEAD = 0.0
-"""How far (m) ahead of its toe a swinging leg's floor region reaches (`swing_footprint`).
-The knee and shin lead the foot as the leg swings, but a lead of 0.1 m leaves no footsteps
-out of a stance next to the object just released (``doorway_chair``, ``paper_lab``): the
-legs are checked in 3-D by the whole-body walking motion instead."""
+def obstacle_test(obstacles: Sequence[Footprint], bounds: tuple[tuple[float, float], tuple[float, float]]
+                  ) -> Collides:
+    """The collision test of a sole plate (or a swing's sweep) among ``obstacles`` (floor
+    footprints) on the floor ``bounds`` ((xmin, ymin), (xmax, ymax); m): True outside the
+    bounds or overlapping an obstacle (a bounding-box screen first, then the exact gap)."""
+    boxes = [(fp, fp.bounds()) for fp in obstacles]
+    lower, upper = (tuple(bounds[0]), tuple(bounds[1]))
+
+    def collides(sole: Footprint) -> bool:
+        if not sole.inside_rectangle(lower, upper):
+            return True
+        x0, y0, x1, y1 = sole.bounds()
+        return any(a1 >= x0 and a0 <= x1 and b1 >= y0 and b0 <= y1 and separation(sole, fp) < 0.0
+                   for fp, (a0, b0, a1, b1) in boxes)
+
+    return collides
 
 
-def swing_footprint(lift: Pose2D, land: Pose2D, params: WalkingParameters,
-                    lead: float = SWING_LEAD) -> Footprint:
-    """The floor region a swinging leg sweeps from ``lift`` to ``land``: the convex hull of
-    the two sole plates, each lengthened by ``lead`` (m) ahead of its toe (the swing moves
-    the sole along the straight line between them, turning on the way, the shin ahead)."""
+def swing_footprint(lift: Pose2D, land: Pose2D, params: WalkingParameters) -> Footprint:
+    """The floor region a swinging sole plate sweeps from ``lift`` to ``land``: the convex hull
+    of the two plates (the swing moves the sole along the straight line between them, turning
+    on the way). The knee and shin lead the foot as the leg swings, but a region grown 0.1 m
+    ahead of the toe for them leaves no footsteps out of a stance next to an object just
+    released (``doorway_chair``, ``paper_lab``): the legs are checked in 3-D by the whole-body
+    walking motion instead."""
     from envmanip_tamp.backends.pinocchio_robot import convex_hull
 
-    length, width = params.foot_size[0] + lead, params.foot_size[1]
-    plates = [Footprint.rectangle(compose(pose, Pose2D(lead / 2.0, 0.0, 0.0)), length, width).vertices
-              for pose in (lift, land)]
+    plates = [sole_footprint(pose, params).vertices for pose in (lift, land)]
     hull = convex_hull(np.vstack(plates))
     return Footprint(tuple(hull.mean(axis=0)), hull)
 

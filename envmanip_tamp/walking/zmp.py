@@ -49,9 +49,10 @@ class SupportPhase:
 
     One sole: single support; two: double support. The ZMP reference moves linearly from
     ``zmp_from`` to ``zmp_to`` (m) over the phase. ``walking`` is False for a standing
-    transition to or from a neighbouring step's posture (:func:`transition_time`): there the
-    robot moves slowly, balanced statically (its CoM over the support polygon, as in every
-    manipulation motion), and the ZMP criterion does not apply.
+    transition to or from a neighbouring step's posture (``lead`` and ``tail`` of
+    :func:`support_phases`): there the robot moves slowly, balanced statically (its CoM over
+    the support polygon, as in every manipulation motion), and the ZMP criterion does not
+    apply.
     """
 
     start: float
