@@ -61,7 +61,7 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
             whose estimate exceeds it raises `MemoryLimitError` (exit 2); None: no bound.
     """
     from envmanip_tamp.validation import validate_plan
-    from envmanip_tamp.validation.walking import WALKING_CHECKS
+    from envmanip_tamp.validation.base import WALKING_CHECKS
 
     if walk_planner not in walk_planners():
         raise EnvmanipError(f"unknown walking planner {walk_planner!r}; known: {', '.join(walk_planners())}")

@@ -40,12 +40,16 @@ step's base path is densified for the 3-D check of the robot in that posture (th
 GRASP_TOLERANCE = 0.01
 """How far (m) each hand may be from its grasp point at the end of a grasp."""
 
+WALKING_CHECKS = ("walking_fields", "footsteps", "zmp", "sole_tracking", "com_tracking")
+"""The checks of walking fields (`envmanip_tamp.validation.walking`): a planner whose walking
+patterns fail one of them falls back to its base paths."""
+
 CHECKS = (
     "status", "joint_names", "start", "continuity", "holding", "base_collision", "from_pose",
     "object_path", "object_collision", "held_rigid", "range", "trajectory", "joint_limit",
     "feet", "balance", "collision", "self_collision", "grasp_point", "goal", "displaced",
     "push_contact", "push_direction", "joint_continuity", "joint_jump_between_steps",
-    "carried_object_collision", "walking_fields", "footsteps", "zmp", "sole_tracking", "com_tracking",
+    "carried_object_collision", *WALKING_CHECKS,
 )
 """The names a `Violation.check` takes (see `envmanip_tamp.validation`)."""
 

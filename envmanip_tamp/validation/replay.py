@@ -22,7 +22,6 @@ from envmanip_tamp.validation import continuity, paths
 from envmanip_tamp.validation.balance import BodyChecks
 from envmanip_tamp.validation.base import Violation, as_pose, fmt, near
 from envmanip_tamp.validation.carried import Carry, carried_path, grasped
-from envmanip_tamp.validation.walking import check_walking
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.se2 import wrap_angle
 
@@ -102,6 +101,8 @@ class _Replay:
         if step.walking is None:
             return Violation(i, "walking_fields", f"a {step.action} step with a trajectory but no "
                              "walking fields (footsteps, zmp, com, dt)")
+        from envmanip_tamp.validation.walking import check_walking  # the walking library: only for such steps
+
         found = self._between(i, step)
         if found is None:
             found = check_walking(self.body, self.plan, i, step, self.poses)

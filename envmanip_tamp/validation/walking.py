@@ -76,8 +76,6 @@ TIME_TOLERANCE = 1e-6
 FLOOR_TOLERANCE = 1e-3
 """How far (m) below the floor a swinging sole may dip."""
 
-WALKING_CHECKS = ("walking_fields", "footsteps", "zmp", "sole_tracking", "com_tracking")
-"""The check names this module adds to `envmanip_tamp.validation.base.CHECKS`."""
 
 
 def check_walking(body: BodyChecks, plan: Plan, i: int, step: WalkStep | DisplaceStep,
