@@ -97,10 +97,7 @@ def _interrupted_plan(args: argparse.Namespace, inputs, started: float):
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
-    from envmanip_tamp.inputs import load_inputs
     from envmanip_tamp.plan.writer import write_plan
-    from envmanip_tamp.planner import solve
-    from envmanip_tamp.samplers.memory_budget import check_memory
 
     started = time.perf_counter()  # the time limit bounds the whole run, reading the inputs included
     plan_out = _output(args.output, "-o", ".json")
@@ -115,6 +112,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     try:
         if getattr(args, "interrupted_at_start", False):
             raise KeyboardInterrupt
+        # the planner's libraries take a second or more to import: a Ctrl-C then still gets its plan file
+        from envmanip_tamp.inputs import load_inputs
+        from envmanip_tamp.planner import solve
+        from envmanip_tamp.samplers.memory_budget import check_memory
+
         inputs = load_inputs(Path(args.domain), Path(args.scene))
         check_memory(inputs.scene, memory_limit)  # a floor too large: exit 2 before anything is built
         plan = solve(inputs, strategy=args.strategy, cost=args.cost, seed=args.seed,
