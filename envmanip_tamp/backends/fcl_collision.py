@@ -419,20 +419,18 @@ class FclCollisionWorld:
         """Floor points (M, 2; m, world xy) whose convex hull contains the floor projection of
         every collision primitive of the robot at configuration ``q``: the corners of each
         primitive's bounding box (a cylinder's or sphere's by its radius and half length)."""
-        rotation, translation = self._part_transforms(q)
-        half = self._box_half.copy()
-        cylinder = np.column_stack([self._radius, self._radius, self._half_length])
-        sphere = np.repeat(self._radius[:, None], 3, axis=1)
-        half = np.where(self._is_cylinder[:, None], cylinder, np.where(self._is_sphere[:, None], sphere, half))
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
-        corners = np.einsum("nij,knj->nki", rotation, signs[:, None, :] * half[None, :, :]) + translation[:, None, :]
-        return corners[:, :, :2].reshape(-1, 2)
+        return self._part_corners(*self._part_transforms(q))[:, :, :2].reshape(-1, 2)
 
     def robot_link_collisions(self, q: np.ndarray, *, ignore: Collection[str] = ()) -> list[tuple[str, str]]:
         """Sorted (robot link, object name) pairs in collision at configuration ``q`` (pinocchio
         layout: base position, quaternion x y z w, joints), with (link, `FLOOR`) for links
         below z = -`FLOOR_PENETRATION`."""
-        rotation, translation = self._part_transforms(q)
+        return self._link_collisions(*self._part_transforms(q), ignore)
+
+    def _link_collisions(self, rotation: np.ndarray, translation: np.ndarray,
+                         ignore: Collection[str]) -> list[tuple[str, str]]:
+        """`robot_link_collisions` with the robot's primitives at world ``rotation`` (N, 3, 3)
+        and ``translation`` (N, 3)."""
         pairs: set[tuple[str, str]] = set()
         if FLOOR not in ignore:
             low = np.flatnonzero(self._lowest_z(rotation, translation) < -FLOOR_PENETRATION)
@@ -454,6 +452,22 @@ class FclCollisionWorld:
 
         self._solid_manager.collide(self._robot_manager, None, callback)
         return sorted(pairs)
+
+    def moved_posture(self, q: np.ndarray, source: Pose2D) -> MovedPosture:
+        """The robot frozen in configuration ``q`` (its base standing at floor pose ``source``),
+        to be moved rigidly over the floor and checked at other poses (`MovedPosture`)."""
+        return MovedPosture(self, q, source)
+
+    def _part_corners(self, rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+        """The corners (N, 8, 3; m) of the bounding box of each robot primitive placed at world
+        ``rotation`` (N, 3, 3), ``translation`` (N, 3) (a cylinder's or sphere's by its radius
+        and half length)."""
+        half = self._box_half.copy()
+        cylinder = np.column_stack([self._radius, self._radius, self._half_length])
+        sphere = np.repeat(self._radius[:, None], 3, axis=1)
+        half = np.where(self._is_cylinder[:, None], cylinder, np.where(self._is_sphere[:, None], sphere, half))
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+        return np.einsum("nij,knj->nki", rotation, signs[:, None, :] * half[None, :, :]) + translation[:, None, :]
 
     def robot_lowest_z(self, q: np.ndarray) -> float:
         """Height (m) of the robot's lowest point at configuration ``q`` (0 for soles on the floor)."""
@@ -496,6 +510,43 @@ class FclCollisionWorld:
                     fcl.collide(obj, probe, self._collide_request, fcl.CollisionResult()) for probe in probes):
                 hits.add(f"robot link {part.link}")
         return sorted(hits)
+
+
+class MovedPosture:
+    """The robot frozen in one configuration ``q`` whose base stands at floor pose ``source``,
+    moved rigidly over the floor (as `envmanip_tamp.backends.pinocchio_robot.move_configuration`
+    moves it: a robot holding an object along a carry): `collisions` at another floor pose
+    gives exactly `FclCollisionWorld.robot_collisions` of the moved configuration.
+
+    Forward kinematics runs once; a pose is first tested with one box bounding every link
+    (in the base's heading; from the lowest to the highest point of the robot), and the links
+    one by one only where that box touches something. A floor contact (a link below the
+    floor) does not change with the pose."""
+
+    def __init__(self, world: FclCollisionWorld, q: np.ndarray, source: Pose2D) -> None:
+        self._world = world
+        rotation, translation = world._part_transforms(q)
+        self._floor = bool(np.any(world._lowest_z(rotation, translation) < -FLOOR_PENETRATION))
+        back = _yaw_matrix(-source.yaw)
+        self._rotation = back @ rotation  # the primitives in the base's floor frame
+        self._translation = (translation - (source.x, source.y, 0.0)) @ back.T
+        corners = world._part_corners(self._rotation, self._translation).reshape(-1, 3)
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        self._centre = (lo + hi) / 2.0
+        self._bound = fcl.CollisionObject(fcl.Box(*np.maximum(hi - lo, _MIN_SIZE)))
+
+    def collisions(self, pose: Pose2D, *, ignore: Collection[str] = ()) -> list[str]:
+        """Sorted names of the scene objects the robot touches with its base moved to floor
+        pose ``pose`` (`FLOOR` as in `FclCollisionWorld.robot_collisions`)."""
+        world, turn = self._world, _yaw_matrix(pose.yaw)
+        offset = np.array([pose.x, pose.y, 0.0])
+        floor = self._floor and FLOOR not in ignore
+        if not floor:
+            self._bound.setTransform(fcl.Transform(turn, turn @ self._centre + offset))
+            if not world._hits(world._solid_manager, self._bound, ignore, first=True):
+                return []
+        pairs = world._link_collisions(turn @ self._rotation, self._translation @ turn.T + offset, ignore)
+        return sorted({name for _, name in pairs})
 
 
 def _shrunk_solid(shape: Shape, shrink: float) -> fcl.CollisionGeometry:

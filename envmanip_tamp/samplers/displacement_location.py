@@ -13,8 +13,9 @@ Cost. Candidates are made a ring (radius) at a time, as the search reaches them,
 ring's corridor test is one vectorised pass (`envmanip_tamp.samplers.corridor.shape_overlaps`
 after a distance prefilter). The tests then run cheapest first: the object's and the robot's
 footprints, the straight carrying motion, and only for a candidate that passes them all, the
-caller's release check; where the straight carry is blocked, the release check comes before
-planning a carry (a planner run costs more than a release motion).
+caller's release check; where the straight carry is blocked, a planned carry and its checks come
+before the release check (most planned carries that fail, fail their checks: a release motion
+costs as much as a planner run).
 """
 
 from __future__ import annotations
@@ -134,8 +135,7 @@ def search_displacement_location(
             one candidate at a time.
         release_free: whether the robot, holding the object, may stand at a release stance
             (its whole-body posture there is collision-free, the release motion exists);
-            asked only of candidates that pass every other test but a planned carry,
-            and before planning one (the planner is the dearer of the two).
+            asked only of candidates that pass every other test (a planned carry's too).
         plan_carry: where the straight carrying motion is blocked, a planner of the robot's
             base path (the object rigidly held) from the stance to a release stance, or None;
             tried for the first ``planned_carries`` such candidates. A planned path longer
@@ -236,11 +236,13 @@ class _Carrier:
         return paths
 
     def _planned(self, release: Pose2D) -> tuple[list[Pose2D], list[Pose2D]] | str:
-        """Where the straight carry is blocked: a planned one, if any planning is left and the
-        robot may release at ``release`` (asked first: the planner is the dearer)."""
+        """Where the straight carry is blocked: a planned one, if any planning is left, checked
+        as the straight one is, and then whether the robot may release at ``release`` (a
+        release motion costs as much as a planner run, and most planned carries that fail,
+        fail their checks). Only the holding posture at ``release`` is checked before planning."""
         if self.plan_carry is None or self.planned_carries <= 0:
             return "carry"
-        if self.release_free is not None and not self.release_free(release):
+        if self.posture_free is not None and not self.posture_free([release]):
             return "posture"
         self.planned_carries -= 1
         planned = self.plan_carry(self.stance, release)
@@ -253,6 +255,8 @@ class _Carrier:
         paths = self._rigid(robot_path)
         if not self._clear(paths):
             return "carry"
+        if self.release_free is not None and not self.release_free(release):
+            return "posture"
         return paths
 
 

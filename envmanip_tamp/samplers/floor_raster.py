@@ -216,7 +216,7 @@ class Body:
                 d2 = ((pts[None, :, :] - centres[:, None, :]) ** 2).sum(-1)
                 kernel |= (d2 <= reach * reach).any(axis=0)
                 continue
-            kernel |= _turned_polygon_hits(fp, rot, centres, pts, inflate)
+            kernel |= _turned_polygon_hits(fp, rot, centres, pts, inflate, merged=len(self.parts) > 1)
         return kernel.reshape(gx.shape)
 
 
@@ -234,11 +234,20 @@ def _body_kernel(key: tuple, resolution: float, headings: int, h: int, inflate: 
 
 
 def _turned_polygon_hits(fp: Footprint, rot: np.ndarray, centres: np.ndarray, pts: np.ndarray,
-                         inflate: float) -> np.ndarray:
+                         inflate: float, *, merged: bool = False) -> np.ndarray:
     """Which of the (P, 2) ``pts`` lie within ``inflate`` (m, rounded corners) of the convex
     polygon ``fp`` turned by any of the (A, 2, 2) rotations ``rot`` (``centres``: its centre
-    turned by each)."""
+    turned by each). ``merged``: of one polygon holding every turned copy instead (below; a
+    carried body's parts, the walking rectangle's kernels stay exact per yaw)."""
     v = fp.vertices @ np.swapaxes(rot, 1, 2)  # (A, K, 2): the vertices turned by each yaw
+    if merged and len(rot) > 2:
+        # one polygon for the turn through the sampled yaws: the convex hull of the first and
+        # last turned copies, inflated by the sagitta of the widest arc their vertices sweep
+        # (under 1 mm for a 0.7 m reach and a bin of 64 headings), holds every copy between
+        cos_half = float(np.clip(np.einsum("ij,ij->", rot[0], rot[-1]) / 2.0, -1.0, 1.0))  # cos of the turn
+        far = float(np.hypot(fp.vertices[:, 0], fp.vertices[:, 1]).max())
+        inflate += far * (1.0 - math.sqrt((1.0 + cos_half) / 2.0))
+        v = _convex_hull(np.concatenate([v[0], v[-1]]))[None, :, :]
     edges = np.roll(v, -1, axis=1) - v
     normals = np.stack([edges[..., 1], -edges[..., 0]], -1)
     normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
@@ -247,7 +256,7 @@ def _turned_polygon_hits(fp: Footprint, rot: np.ndarray, centres: np.ndarray, pt
     near = np.flatnonzero(((pts - centres.mean(axis=0)) ** 2).sum(-1)
                           <= (reach + float(np.ptp(centres, axis=0).max()) + 1e-9) ** 2)
     px, py = pts[near, 0][None, :], pts[near, 1][None, :]
-    outside = np.full((len(rot), near.size), -np.inf)
+    outside = np.full((len(v), near.size), -np.inf)
     for k in range(v.shape[1]):  # signed distance to each edge's line, the largest kept: (A, P)
         side = (px - v[:, k, :1]) * normals[:, k, :1] + (py - v[:, k, 1:]) * normals[:, k, 1:]
         np.maximum(outside, side, out=outside)
@@ -264,6 +273,25 @@ def _turned_polygon_hits(fp: Footprint, rot: np.ndarray, centres: np.ndarray, pt
     out = np.zeros(len(pts), dtype=bool)
     out[near] = hits.any(axis=0)
     return out
+
+
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull (CCW vertices, (K, 2)) of (M, 2) ``points`` (Andrew's monotone chain)."""
+    pts = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)  # sorted by x, then y
+    if len(pts) < 3:
+        return pts
+
+    def half(rows: np.ndarray) -> list[np.ndarray]:
+        chain: list[np.ndarray] = []
+        for p in rows:
+            while len(chain) >= 2 and ((chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
+                                       - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])) <= 0.0:
+                chain.pop()
+            chain.append(p)
+        return chain
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
 
 
 def footprint_kernel(footprint: tuple[float, float], spec: GridSpec, h: int, inflate: float,

@@ -24,6 +24,7 @@ from envmanip_tamp.samplers.displacement_location import (
     CARRY_DETOUR,
     CARRY_SLACK,
 )
+from envmanip_tamp.samplers.floor_raster import Body
 from envmanip_tamp.samplers.motion_phases import reach_motion, release_motion
 from envmanip_tamp.samplers.standing_location import Stance
 from envmanip_tamp.samplers.walking_path import (
@@ -38,6 +39,7 @@ from envmanip_tamp.samplers.whole_body_motion import MotionSettings, PostureSequ
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.walking_modes import PATTERN
 from envmanip_tamp.validation.base import HELD_REACH
+from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.se2 import Pose2D, body_radius, compose, relative, wrap_angle
 
 # Every search below stops on a count (candidates, attempts, validity checks), which makes a
@@ -165,13 +167,16 @@ def release_at(ctx: PlanningContext, name: str, grasp_q: np.ndarray, stance: Pos
 
 
 def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, a: Pose2D,
-                b: Pose2D, *, deadline: float | None = None) -> list[Pose2D] | None:
+                b: Pose2D, *, deadline: float | None = None,
+                posture: HeldPostureCheck | None = None) -> list[Pose2D] | None:
     """A base path from ``a`` to ``b`` along which the robot holding ``name`` (which stood
     at ``source`` when grasped from ``stance``) and the object both stay clear
     (`envmanip_tamp.samplers.carry_path.plan_carry_path`); None if none is found (or before
-    ``deadline``). The holding posture's links are the displacement search's to check in 3-D
-    (`held_posture_check`): a floor silhouette of the posture in the carried body makes carries
-    longer (its hull covers what the arms reach over) for no fewer rejections."""
+    ``deadline``). With ``posture`` (a holding posture that leans out of the walking
+    footprint) its floor silhouette is a part of the carried body and every straight move of
+    the path is checked in 3-D too: a carry planned around the walking footprint alone keeps
+    passing where the leaning torso or arms cannot (in `paper_lab` all twelve carries of the
+    box planned so failed the 3-D check)."""
     if past(deadline):
         return None
     ungrip = relative(stance, source)
@@ -179,7 +184,8 @@ def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, 
 
     def valid(x: float, y: float, t: float) -> bool:
         return (robot_free(x, y, t)
-                and not ctx.collision.object_footprint_collides(name, compose(Pose2D(x, y, t), ungrip)))
+                and not ctx.collision.object_footprint_collides(name, compose(Pose2D(x, y, t), ungrip))
+                and (posture is None or posture.clear_at(Pose2D(x, y, t))))
 
     # A carry longer than the displacement search accepts (CARRY_DETOUR x the straight one +
     # CARRY_SLACK) strays at most half that length from the straight segment: plan in that box.
@@ -188,6 +194,8 @@ def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, 
     box = ((max(lo_x, min(a.x, b.x) - reach), max(lo_y, min(a.y, b.y) - reach)),
            (min(hi_x, max(a.x, b.x) + reach), min(hi_y, max(a.y, b.y) + reach)))
     body = carrying_body(ctx.scene.robot.footprint, ctx.scene.movable_named(name).type.shape, ungrip)
+    if posture is not None:
+        body = Body((*body.parts, posture.silhouette))
     path = plan_carry_path(ctx.walking.obstacle_footprints(ignore=(name,)), ctx.scene.bounds, body, a, b, box,
                            valid, deadline=deadline)
     if path is not None and ctx.walking_mode == PATTERN:
@@ -206,32 +214,77 @@ def relative_points(frame: Pose2D, points: np.ndarray) -> np.ndarray:
     return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
 
 
-def held_posture_check(ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D):
+def bounding_octagon(points: np.ndarray) -> Footprint:
+    """The convex octagon whose sides, one every 45 degrees, touch the (M, 2) floor ``points``
+    (m) from outside: it contains their convex hull, with few vertices (the carrying lattice
+    rasterises the body once per heading bin)."""
+    angles = np.arange(8) * (math.pi / 4.0)
+    normals = np.column_stack([np.cos(angles), np.sin(angles)])
+    support = (np.asarray(points, dtype=float) @ normals.T).max(axis=0)  # (8,)
+    vertices = []
+    for k in range(8):  # where side k meets side k + 1
+        a = np.array([normals[k], normals[(k + 1) % 8]])
+        vertices.append(np.linalg.solve(a, [support[k], support[(k + 1) % 8]]))
+    vertices = np.array(vertices)
+    return Footprint((float(vertices[:, 0].mean()), float(vertices[:, 1].mean())), vertices)
+
+
+def held_posture_check(ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D
+                       ) -> HeldPostureCheck | None:
     """The displacement search's ``posture_free`` for the robot holding ``name`` in ``held``
-    (at ``stance``): `held_posture_clear` along a carry's base path, or None when the posture's
-    floor silhouette stays inside the walking footprint (the footprint's own checks then
-    cover the robot)."""
+    (at ``stance``): a `HeldPostureCheck`, or None when the posture's floor silhouette stays
+    inside the walking footprint (the footprint's own checks then cover the robot)."""
     length, width = ctx.scene.robot.footprint
     local = relative_points(stance, ctx.collision.robot_silhouette(held))
     if np.all(np.abs(local[:, 0]) <= length / 2.0) and np.all(np.abs(local[:, 1]) <= width / 2.0):
         return None
-    return lambda path: held_posture_clear(ctx, name, held, stance, path)
+    return HeldPostureCheck(ctx, name, held, stance)
 
 
-def held_posture_clear(ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D,
-                       path: Sequence[Pose2D]) -> bool:
+class HeldPostureCheck:
     """Whether the robot in the holding configuration ``held`` (at ``stance``) keeps its links
-    clear of the scene (``name`` left out) at every pose of ``path`` densified as the
-    validator densifies a displace step's base path (`envmanip_tamp.validation.balance.
-    BodyChecks.held_along`)."""
-    from envmanip_tamp.world.se2 import densify
+    clear of the scene (``name`` left out) at every pose of a carry's base path, densified as
+    the validator densifies a displace step's base path (`envmanip_tamp.validation.balance.
+    BodyChecks.held_along`), by `envmanip_tamp.backends.fcl_collision.MovedPosture`.
 
-    points = np.array([p.as_tuple() for p in path], dtype=float)
-    for pose in densify(points, radius_m=HELD_REACH):
-        q = move_configuration(held, stance, Pose2D(*map(float, pose)))
-        if ctx.collision.robot_collisions(q, ignore=(name,)):
-            return False
-    return True
+    The poses nearest to where an earlier path of the same search collided are checked first
+    (the failing carries of one search mostly touch the same shelf a few centimetres from the
+    stance), the others in path order: the same answer, a fraction of the checks."""
+
+    MEMORY = 16
+    """Colliding poses remembered."""
+    YAW_WEIGHT = 0.3
+    """Metres a radian of heading counts for in the distance to a remembered pose."""
+
+    def __init__(self, ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D) -> None:
+        self.moved = ctx.collision.moved_posture(held, stance)
+        self.ignore = (name,)
+        self.hits: list[tuple[float, float, float]] = []
+        self.silhouette = bounding_octagon(relative_points(stance, ctx.collision.robot_silhouette(held)))
+        """The floor silhouette of the posture (a convex octagon around it, in the base frame:
+        the robot's centre at the origin, heading along +x): a part of the carrying lattice's
+        body, so that a planned carry keeps the leaning robot clear too."""
+
+    def clear_at(self, pose: Pose2D) -> bool:
+        """Whether the robot in the posture with its base at ``pose`` keeps clear."""
+        return not self.moved.collisions(pose, ignore=self.ignore)
+
+    def __call__(self, path: Sequence[Pose2D]) -> bool:
+        from envmanip_tamp.world.se2 import densify
+
+        dense = densify(np.array([p.as_tuple() for p in path], dtype=float), radius_m=HELD_REACH)
+        order: Sequence[int] = range(len(dense))
+        if self.hits:
+            memo = np.array(self.hits)
+            gap = (np.hypot(dense[:, None, 0] - memo[None, :, 0], dense[:, None, 1] - memo[None, :, 1])
+                   + self.YAW_WEIGHT * np.abs(wrap_angle(dense[:, None, 2] - memo[None, :, 2])))
+            order = np.argsort(gap.min(axis=1), kind="stable")
+        for k in order:
+            pose = Pose2D(*map(float, dense[k]))
+            if self.moved.collisions(pose, ignore=self.ignore):
+                self.hits = [*self.hits[-(self.MEMORY - 1):], pose.as_tuple()]
+                return False
+        return True
 
 
 def near(a: Pose2D, b: Pose2D) -> bool:

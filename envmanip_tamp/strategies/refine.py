@@ -125,15 +125,16 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
 
         if past(deadline):
             return out_of_time(f"before the displacement of {name}")
+        posture = held_posture_check(ctx, name, grasp_q, s.pose)
         displacement = ctx.stats.call(
             "displacing-location", search_displacement_location, obj.type.shape, poses[name], s.pose, obj.range,
             object_free=lambda p, n=name: not ctx.collision.object_footprint_collides(n, p),
             robot_free=lambda p, n=name: not ctx.collision.footprint_collides(p, ignore=(n,)),
             corridors=[corridor], budget=DISPLACEMENT_BUDGET.until(deadline), release_free=can_release,
             robot_radius=body_radius(ctx.scene.robot.footprint),
-            plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose: plan_carry(ctx, n, src, st, a, b,
-                                                                                    deadline=deadline),
-            posture_free=held_posture_check(ctx, name, grasp_q, s.pose))
+            plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose, held=posture: plan_carry(
+                ctx, n, src, st, a, b, deadline=deadline, posture=held),
+            posture_free=posture)
         if not displacement.ok:
             return Outcome.fail(displacement.failure, f"displacement of {name}: {displacement.detail}")
         d = displacement.value

@@ -314,6 +314,7 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
         return release is not None
 
     with ctx.collision.without(others):
+        posture = held_posture_check(ctx, obj, grasp_q, conf.pose)
         out = ctx.stats.call(
             "displacing-location", search_displacement_location, movable.type.shape, pose.pose, conf.pose,
             movable.range,
@@ -322,8 +323,9 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
             robot_free=lambda p: not ctx.collision.footprint_collides(p, ignore=(obj,)),
             corridors=corridors, budget=DISPLACEMENT_BUDGET.until(world.deadline), release_free=can_release,
             robot_radius=body_radius(ctx.scene.robot.footprint),
-            plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline),
-            posture_free=held_posture_check(ctx, obj, grasp_q, conf.pose),
+            plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline,
+                                               posture=posture),
+            posture_free=posture,
             planned_carries=PLANNED_CARRIES * (1 + attempt))
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
-from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot, move_configuration, polygon_margin
+from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot, polygon_margin
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, ReleaseStep
 from envmanip_tamp.samplers.whole_body_ik import grasp_targets
@@ -161,9 +161,9 @@ class BodyChecks:
         start = as_pose(step.path[0])
         held = Stance(self.robot, start).configuration(np.clip(np.asarray(step.trajectory[-1], dtype=float),
                                                                self.lower, self.upper))
+        moved = self.fcl.moved_posture(held, start)
         for pose in densify(np.asarray(step.path, dtype=float), radius_m=HELD_REACH):
-            q = move_configuration(held, start, Pose2D(*map(float, pose)))
-            hits = self.fcl.robot_collisions(q, ignore=(step.object,))
+            hits = moved.collisions(Pose2D(*map(float, pose)), ignore=(step.object,))
             if hits:
                 return Violation(i, "collision", f"holding {step.object}, the robot at {fmt(pose)} touches "
                                  f"{', '.join(hits)}")

@@ -238,3 +238,29 @@ def test_a_carried_object_in_the_robot_names_its_links_but_the_ignored_ones():
     links = {h.removeprefix("robot link ") for h in hits}
     assert world.carried_collisions("chair_1", np.eye(3), np.array([1.0, 2.0, 0.0]), q=q,
                                     ignore_links=links) == []
+
+
+def test_a_moved_posture_touches_what_the_moved_configuration_touches(world, pin_robot, clutter_scene):
+    # A bent, arms-out posture (not the nominal one), carried rigidly over a grid of floor poses
+    # across the cluttered scene: the one-FK check gives robot_collisions' answer at every pose.
+    from envmanip_tamp.backends.pinocchio_robot import move_configuration
+
+    rng = np.random.default_rng(3)
+    source = Pose2D(1.0, 1.0, 0.4)
+    q = pin_robot.nominal_configuration(source.as_tuple())
+    lower, upper = pin_robot.model.lowerPositionLimit[7:], pin_robot.model.upperPositionLimit[7:]
+    q[7:] = np.clip(q[7:] + rng.uniform(-0.6, 0.6, q.size - 7), lower, upper)
+    moved = world.moved_posture(q, source)
+    (x0, y0), (x1, y1) = clutter_scene.bounds
+    answers = set()
+    for x in np.linspace(x0, x1, 13):
+        for y in np.linspace(y0, y1, 9):
+            for yaw in (-2.0, 0.0, 1.3):
+                pose = Pose2D(float(x), float(y), yaw)
+                expected = world.robot_collisions(move_configuration(q, source, pose), ignore={"chair_1"})
+                assert moved.collisions(pose, ignore={"chair_1"}) == expected, pose
+                answers.add(bool(expected))
+    assert answers == {True, False}  # both kinds of pose were met
+    q[2] -= 0.05  # sunk into the floor: every pose touches it
+    assert world.moved_posture(q, source).collisions(Pose2D(0.5, 3.0, 0.0)) == [FLOOR] + world.robot_collisions(
+        move_configuration(q, source, Pose2D(0.5, 3.0, 0.0)), ignore={FLOOR})

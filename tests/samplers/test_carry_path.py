@@ -68,11 +68,19 @@ def test_a_body_of_the_walking_rectangle_alone_rasterises_as_the_rectangle():
         assert mitred.sum() <= rounded.sum() * 1.15
 
 
-@pytest.mark.parametrize("shape", [CHAIR, Cylinder(0.2, 0.6)], ids=["box", "cylinder"])
-def test_free_cells_of_the_carrying_grid_are_free_everywhere_inside(shape):
+LEANING = Footprint((0.3, 0.0), np.array([[0.72, -0.1], [0.72, 0.1], [0.5, 0.45], [0.0, 0.5], [-0.2, 0.3],
+                                          [-0.25, -0.2], [0.0, -0.5], [0.5, -0.45]]))
+"""A holding posture's floor silhouette reaching 0.72 m ahead (the planner's octagon)."""
+
+
+@pytest.mark.parametrize("shape, leaning", [(CHAIR, False), (Cylinder(0.2, 0.6), False), (CHAIR, True)],
+                         ids=["box", "cylinder", "box-leaning"])
+def test_free_cells_of_the_carrying_grid_are_free_everywhere_inside(shape, leaning):
     rng = np.random.default_rng(1)
     obstacles = [box(1.2, 1.0, 0.3, 0.8, 0.4), Footprint.disk(2.8, 2.0, 0.25), box(2.2, 0.5, 0.6, 0.2, -0.2)]
     body = carrying_body(FOOT, shape, GRIP)
+    if leaning:  # the far-reaching part's turn through a bin is one polygon, grown by its arcs' sagitta
+        body = Body((*body.parts, LEANING))
     grid = build_grid(obstacles, SPEC, FOOT, body=body)
     free = np.argwhere(grid.free)
     assert 1000 < len(free) < grid.free.size

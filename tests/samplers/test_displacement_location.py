@@ -128,7 +128,7 @@ def test_an_expired_budget_fails_at_once_without_testing_a_candidate():
     assert out.failure is Failure.BUDGET and asked == []
 
 
-def test_the_release_check_comes_before_planning_a_carry_and_only_for_otherwise_good_candidates():
+def test_a_blocked_carry_is_planned_before_the_release_check_which_only_clear_carries_get():
     chair = Pose2D(3.0, 2.0, 0.0)
     stance = Pose2D(2.45, 2.0, 0.0)
     corridor = StripCorridor(Pose2D(0.5, 2.0, 0.0), Pose2D(5.5, 2.0, 0.0))
@@ -153,9 +153,12 @@ def test_the_release_check_comes_before_planning_a_carry_and_only_for_otherwise_
                                        release_free=release_free, plan_carry=plan_carry, planned_carries=3)
     assert out.ok  # a candidate whose carry turns the robot clear of the ditch
     plans = [k for k, (kind, _) in enumerate(events) if kind == "plan"]
-    assert 1 <= len(plans) <= 3  # planned_carries
-    for k in plans:  # each plan was asked right after its release check passed, for the same stance
-        assert events[k - 1] == ("release", events[k][1]) and k % 3 == 0
+    assert len(plans) == 3  # planned_carries: each try counts, whatever its release would say
+    # a failed planned carry is not followed by a release check for its stance ...
+    assert all(events[k + 1:k + 2] != [("release", events[k][1])] for k in plans)
+    # ... the release checks are asked of carries that were clear, the last one accepted
+    releases = [pose for kind, pose in events if kind == "release"]
+    assert releases and releases[-1] == out.value.release_stance
 
 
 def test_an_accepted_carry_passes_the_checks_validation_makes_densely():
