@@ -22,11 +22,14 @@ from envmanip_tamp.samplers.memory_budget import cache_bounds, check_memory
 from envmanip_tamp.samplers.walk_planner_names import LATTICE, walk_planners
 from envmanip_tamp.strategies.context import PlanningContext
 from envmanip_tamp.strategies.registry import strategy as strategy_named
-from envmanip_tamp.strategies.walking_modes import NONE, PATTERN, WALKING_MODES
+from envmanip_tamp.strategies.walking_modes import NONE, PATTERN, WALKING_MODES, planning_scene
 from envmanip_tamp.symbolic.costs import cost_criterion
 
 log = logging.getLogger(__name__)
 
+PATTERN_SHARE = 0.5
+"""The share of the time limit a search with walking patterns (``--walking pattern``) has before
+the planner searches for base paths instead (`solve`)."""
 
 
 class InvalidPlanError(EnvmanipError):
@@ -72,6 +75,7 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
     seed_ompl(seed)
     search = strategy_named(strategy)
     scene = inputs.scene
+    planning = planning_scene(scene, walking)  # with walking patterns: room for the legs to step
     common = {"scene": scene.name, "domain": inputs.domain.name, "strategy": strategy, "cost": cost, "seed": seed}
     passed: list[object] = []
 
@@ -84,13 +88,27 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
             passed.append(refinement)
         return violation
 
-    ctx = PlanningContext.build(scene, seed=seed, domain=inputs.domain, progress=progress, walk_planner=walk_planner,
-                                validator=check_plan, walking_mode=walking)
-    if budget is not None:  # what the cache keeps across walks: no more than the estimate leaves room for
-        ctx.cache.max_field_bytes, ctx.cache.max_grid_bytes = cache_bounds(memory_limit_gb, budget)
+    def context(planning_in, mode: str) -> PlanningContext:
+        built = PlanningContext.build(planning_in, seed=seed, domain=inputs.domain, progress=progress,
+                                      walk_planner=walk_planner, validator=check_plan, walking_mode=mode)
+        if budget is not None:  # what the cache keeps across walks: no more than the estimate leaves room for
+            built.cache.max_field_bytes, built.cache.max_grid_bytes = cache_bounds(memory_limit_gb, budget)
+        return built
+
+    ctx = context(planning, walking)
     common["joint_names"] = tuple(ctx.robot.joint_names)
     try:
-        result = search(ctx, cost, deadline=deadline)
+        # with walking patterns the search needs room to walk (the stepping footprint, the sway,
+        # the walking motions): where it finds no plan in its share of the time, that says
+        # nothing of the base paths, which are searched for in the rest, as with --walking none
+        share = deadline if walking != PATTERN else started + PATTERN_SHARE * time_limit_s
+        result = search(ctx, cost, deadline=share)
+        if walking == PATTERN and result.status != "solved" and time.perf_counter() < deadline:
+            log.warning("no plan leaves the robot room to walk on footsteps (%s); searching for base paths",
+                        result.reason)
+            ctx.close()
+            ctx = context(scene, NONE)
+            result = search(ctx, cost, deadline=deadline)
         elapsed = time.perf_counter() - started
 
         def counts() -> dict:

@@ -139,13 +139,17 @@ def carry_lattice_path(obstacles: Sequence[Footprint], bounds: Box2D, body: Body
 
 
 def plan_carry_path(obstacles: Sequence[Footprint], bounds: Box2D, body: Body, a: Pose2D, b: Pose2D,
-                    box: Box2D, valid: Validity, *, deadline: float | None = None) -> list[Pose2D] | None:
-    """A carrying base path from ``a`` to ``b`` inside ``box``: the carrying lattice's, else the
-    shorter of OMPL's (`CARRY_PLANNERS`); None if neither finds one (or ``deadline`` passes)."""
+                    box: Box2D, valid: Validity, *, deadline: float | None = None,
+                    sampling: bool = True) -> list[Pose2D] | None:
+    """A carrying base path from ``a`` to ``b`` inside ``box``: the carrying lattice's, else
+    (``sampling``) the shorter of OMPL's (`CARRY_PLANNERS`); None if neither finds one (or
+    ``deadline`` passes). A caller whose ``valid`` is dear (a 3-D check of the swaying robot's
+    posture at three poses, with walking patterns) passes ``sampling=False``: OMPL's thousands
+    of checks would cost seconds a carry."""
     if seconds_left(deadline) <= 0.0:
         return None
     path = carry_lattice_path(obstacles, bounds, body, a, b, box, valid, deadline=deadline)
-    if path is not None:
+    if path is not None or not sampling:
         return path
     reach = body.radius
     best: list[Pose2D] | None = None

@@ -118,6 +118,7 @@ def search_displacement_location(
     planned_carries: int = 10,
     robot_radius: float = ROBOT_TURN_RADIUS,
     posture_free: Callable[[Sequence[Pose2D]], bool] | None = None,
+    walkable: Callable[[Sequence[Pose2D], Sequence[Pose2D]], bool] | None = None,
 ) -> Outcome[Displacement]:
     """Find the closest pose within range that keeps every corridor free.
 
@@ -147,6 +148,9 @@ def search_displacement_location(
         posture_free: whether the robot in its holding posture keeps its links clear of the
             scene along a base path of the carry (in 3-D: a posture may lean out of the
             walking footprint); None not to check.
+        walkable: whether the robot walks the carry (its robot and object paths) with its
+            footsteps, walking pattern and whole-body walking motion, asked last of a carry
+            that passed every other test (the dearest test); None not to ask.
 
     Candidates are visited in the order of `candidate_poses`; the first that passes every
     test is returned, so the result does not depend on the machine's speed (only a deadline
@@ -159,8 +163,8 @@ def search_displacement_location(
     checks = _CarryChecks(robot_free, object_free, shape.footprint_radius(), robot_radius)
     grip = relative(from_pose, stance)  # the robot in the object's frame, fixed while holding
     carrier = _Carrier(from_pose, stance, relative(stance, from_pose), checks, robot_radius, release_free,
-                       plan_carry, planned_carries, posture_free)
-    rejected = {"corridor": 0, "collision": 0, "robot": 0, "carry": 0, "posture": 0}
+                       plan_carry, planned_carries, posture_free, walkable)
+    rejected = {"corridor": 0, "collision": 0, "robot": 0, "carry": 0, "posture": 0, "walking": 0}
     carried = 0
     for ring in candidate_rings(from_pose, range_m):
         on_corridor = screen.verdicts(ring)
@@ -208,11 +212,12 @@ class _Carrier:
     def __init__(self, from_pose: Pose2D, stance: Pose2D, ungrip: Pose2D, checks: _CarryChecks,
                  robot_radius: float, release_free: Callable[[Pose2D], bool] | None,
                  plan_carry: Callable[[Pose2D, Pose2D], Sequence[Pose2D] | None] | None,
-                 planned_carries: int, posture_free: Callable[[Sequence[Pose2D]], bool] | None = None) -> None:
+                 planned_carries: int, posture_free: Callable[[Sequence[Pose2D]], bool] | None = None,
+                 walkable: Callable[[Sequence[Pose2D], Sequence[Pose2D]], bool] | None = None) -> None:
         self.from_pose, self.stance, self.ungrip, self.checks = from_pose, stance, ungrip, checks
         self.robot_radius, self.release_free = robot_radius, release_free
         self.plan_carry, self.planned_carries = plan_carry, planned_carries
-        self.posture_free = posture_free
+        self.posture_free, self.walkable = posture_free, walkable
 
     def _clear(self, paths: tuple[list[Pose2D], list[Pose2D]]) -> bool:
         """The carry's footprints, then the holding posture along it, are clear."""
@@ -231,8 +236,16 @@ class _Carrier:
             paths = self._rigid(interpolate(self.stance, release, self.robot_radius))
         if not self._clear(paths):
             return self._planned(release)
+        return self._accepted(paths, release)
+
+    def _accepted(self, paths: tuple[list[Pose2D], list[Pose2D]], release: Pose2D
+                  ) -> tuple[list[Pose2D], list[Pose2D]] | str:
+        """A clear carry ``paths`` if the robot may release at ``release`` and walks it, else
+        why not (``posture``, ``walking``)."""
         if self.release_free is not None and not self.release_free(release):
             return "posture"
+        if self.walkable is not None and not self.walkable(*paths):
+            return "walking"
         return paths
 
     def _planned(self, release: Pose2D) -> tuple[list[Pose2D], list[Pose2D]] | str:
@@ -255,9 +268,7 @@ class _Carrier:
         paths = self._rigid(robot_path)
         if not self._clear(paths):
             return "carry"
-        if self.release_free is not None and not self.release_free(release):
-            return "posture"
-        return paths
+        return self._accepted(paths, release)
 
 
 def _length(path: Sequence[Pose2D]) -> float:
@@ -339,4 +350,5 @@ class _CorridorScreen:
 
 
 def _summary(rejected: dict[str, int]) -> str:
-    return "candidates rejected: " + ", ".join(f"{n} {why}" for why, n in rejected.items())
+    return "candidates rejected: " + ", ".join(f"{n} {why}" for why, n in rejected.items()
+                                               if n or why != "walking")

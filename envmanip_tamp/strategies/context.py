@@ -57,6 +57,10 @@ class PlanningContext:
     check_plan: Callable[[object], object | None] | None = None
     walk_planner: str = "lattice"
     walking_mode: str = "none"
+    walked: dict = field(default_factory=dict, repr=False)
+    """Carrying walks whose whole-body walking motion the search found (``pattern``): key
+    (object, base path), value the displace step with its walking fields, for the plan's
+    walking patterns to reuse (`envmanip_tamp.strategies.walking_patterns.carry_walkable`)."""
 
     @classmethod
     def build(cls, scene: Scene, *, seed: int, area: ReachableArea | None = None, domain: Domain | None = None,

@@ -197,7 +197,7 @@ def plan_carry(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, 
     if posture is not None:
         body = Body((*body.parts, posture.silhouette))
     path = plan_carry_path(ctx.walking.obstacle_footprints(ignore=(name,)), ctx.scene.bounds, body, a, b, box,
-                           valid, deadline=deadline)
+                           valid, deadline=deadline, sampling=ctx.walking_mode != PATTERN)
     if path is not None and ctx.walking_mode == PATTERN:
         from envmanip_tamp.strategies.walking_patterns import certify_footsteps  # the walking library
 
@@ -212,6 +212,16 @@ def relative_points(frame: Pose2D, points: np.ndarray) -> np.ndarray:
     c, s = math.cos(frame.yaw), math.sin(frame.yaw)
     d = np.asarray(points, dtype=float) - (frame.x, frame.y)
     return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+
+
+def carry_walking_check(ctx: PlanningContext, name: str, source: Pose2D, held: np.ndarray):
+    """The displacement search's ``walkable`` with walking patterns (the carry's whole-body
+    walking motion, `envmanip_tamp.strategies.walking_patterns.carry_walkable`), else None."""
+    if ctx.walking_mode != PATTERN or ctx.scene.robot.walking is None:
+        return None
+    from envmanip_tamp.strategies.walking_patterns import carry_walkable  # the walking library
+
+    return lambda robot_path, object_path: carry_walkable(ctx, name, source, held, robot_path, object_path)
 
 
 def bounding_octagon(points: np.ndarray) -> Footprint:
@@ -238,7 +248,9 @@ def held_posture_check(ctx: PlanningContext, name: str, held: np.ndarray, stance
     local = relative_points(stance, ctx.collision.robot_silhouette(held))
     if np.all(np.abs(local[:, 0]) <= length / 2.0) and np.all(np.abs(local[:, 1]) <= width / 2.0):
         return None
-    return HeldPostureCheck(ctx, name, held, stance)
+    walking = ctx.scene.robot.walking
+    sway = walking.foot_separation / 2.0 if ctx.walking_mode == PATTERN and walking is not None else 0.0
+    return HeldPostureCheck(ctx, name, held, stance, sway=sway)
 
 
 class HeldPostureCheck:
@@ -249,16 +261,25 @@ class HeldPostureCheck:
 
     The poses nearest to where an earlier path of the same search collided are checked first
     (the failing carries of one search mostly touch the same shelf a few centimetres from the
-    stance), the others in path order: the same answer, a fraction of the checks."""
+    stance), the others in path order: the same answer, a fraction of the checks.
+
+    ``sway`` (m): with walking patterns the robot's body swings across its base path as the
+    CoM moves over each support foot (half the foot separation; up to 8 cm off a carry's path
+    in `doorway_chair`): every pose but the first (where it stands still) is then checked
+    moved that far to either side too."""
 
     MEMORY = 16
     """Colliding poses remembered."""
     YAW_WEIGHT = 0.3
     """Metres a radian of heading counts for in the distance to a remembered pose."""
 
-    def __init__(self, ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D) -> None:
+    def __init__(self, ctx: PlanningContext, name: str, held: np.ndarray, stance: Pose2D, *,
+                 sway: float = 0.0) -> None:
         self.moved = ctx.collision.moved_posture(held, stance)
         self.ignore = (name,)
+        self.stance = stance
+        self.offsets = (Pose2D(0.0, 0.0, 0.0),) if sway <= 0.0 else (
+            Pose2D(0.0, 0.0, 0.0), Pose2D(0.0, sway, 0.0), Pose2D(0.0, -sway, 0.0))
         self.hits: list[tuple[float, float, float]] = []
         self.silhouette = bounding_octagon(relative_points(stance, ctx.collision.robot_silhouette(held)))
         """The floor silhouette of the posture (a convex octagon around it, in the base frame:
@@ -266,8 +287,11 @@ class HeldPostureCheck:
         body, so that a planned carry keeps the leaning robot clear too."""
 
     def clear_at(self, pose: Pose2D) -> bool:
-        """Whether the robot in the posture with its base at ``pose`` keeps clear."""
-        return not self.moved.collisions(pose, ignore=self.ignore)
+        """Whether the robot in the posture with its base at ``pose`` keeps clear (swaying, but
+        at the stance)."""
+        if pose.distance_to(self.stance) < 1e-9 and abs(wrap_angle(pose.yaw - self.stance.yaw)) < 1e-9:
+            return not self.moved.collisions(pose, ignore=self.ignore)
+        return not any(self.moved.collisions(compose(pose, offset), ignore=self.ignore) for offset in self.offsets)
 
     def __call__(self, path: Sequence[Pose2D]) -> bool:
         from envmanip_tamp.world.se2 import densify
@@ -281,7 +305,7 @@ class HeldPostureCheck:
             order = np.argsort(gap.min(axis=1), kind="stable")
         for k in order:
             pose = Pose2D(*map(float, dense[k]))
-            if self.moved.collisions(pose, ignore=self.ignore):
+            if not self.clear_at(pose):
                 self.hits = [*self.hits[-(self.MEMORY - 1):], pose.as_tuple()]
                 return False
         return True

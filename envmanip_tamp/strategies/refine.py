@@ -53,6 +53,7 @@ from envmanip_tamp.strategies.motion_steps import (
     STANCE_TRIES,
     STRAIGHT_MOTION_BUDGET,
     STRAIGHT_STANCE_BUDGET,
+    carry_walking_check,
     fmt_pose,
     heading_towards,
     held_posture_check,
@@ -134,7 +135,7 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
             robot_radius=body_radius(ctx.scene.robot.footprint),
             plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose, held=posture: plan_carry(
                 ctx, n, src, st, a, b, deadline=deadline, posture=held),
-            posture_free=posture)
+            posture_free=posture, walkable=carry_walking_check(ctx, name, poses[name], grasp_q))
         if not displacement.ok:
             return Outcome.fail(displacement.failure, f"displacement of {name}: {displacement.detail}")
         d = displacement.value

@@ -37,6 +37,7 @@ from envmanip_tamp.strategies.motion_steps import (
     STANCE_BUDGET,
     STRAIGHT_MOTION_BUDGET,
     STRAIGHT_STANCE_BUDGET,
+    carry_walking_check,
     heading_towards,
     held_posture_check,
     near,
@@ -325,7 +326,7 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
             robot_radius=body_radius(ctx.scene.robot.footprint),
             plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline,
                                                posture=posture),
-            posture_free=posture,
+            posture_free=posture, walkable=carry_walking_check(ctx, obj, pose.pose, grasp_q),
             planned_carries=PLANNED_CARRIES * (1 + attempt))
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)

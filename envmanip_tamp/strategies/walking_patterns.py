@@ -161,7 +161,11 @@ def add_walking_patterns(ctx: PlanningContext, steps: Sequence[Step],
                 continue
             if past(deadline):
                 return Outcome.fail(Failure.BUDGET, f"time limit: before the walking pattern of step {i}")
-            walked = _walk_step(ctx, params, step, firsts[i], lasts[i], self_collides)
+            known = ctx.walked.get((step.object, step.path)) if isinstance(step, DisplaceStep) else None
+            if known is not None and np.allclose(known.trajectory[0], firsts[i], atol=1e-9):
+                walked = Outcome.success(replace(step, trajectory=known.trajectory, walking=known.walking))
+            else:
+                walked = _walk_step(ctx, params, step, firsts[i], lasts[i], self_collides)
             if not walked.ok:
                 return Outcome.fail(walked.failure, f"step {i} ({step.action}): {walked.detail}")
             out.append(walked.value)
@@ -172,6 +176,30 @@ def add_walking_patterns(ctx: PlanningContext, steps: Sequence[Step],
                 ctx.collision.set_object_pose(step.object, Pose2D(*step.to_pose))
     summary = WalkingSummary(params.sole, _period(out), params.com_height)
     return Outcome.success(WalkedPlan(tuple(out), summary, footsteps, walking_time, execution))
+
+
+def carry_walkable(ctx: PlanningContext, name: str, source: Pose2D, held: np.ndarray,
+                   robot_path: Sequence[Pose2D], object_path: Sequence[Pose2D]) -> bool:
+    """Whether the robot holding ``name`` (which stood at ``source``) in the configuration
+    ``held`` walks the carry ``robot_path`` (the object along ``object_path``): its footsteps,
+    walking pattern and whole-body walking motion (`_walk_step`, the held posture at both ends,
+    the scene as it stands now). The displacement search asks it last, of a carry that passed
+    every other test: a swaying, stepping robot needs more room than its rigid holding posture
+    along the base path, and a plan whose walking motion fails would fall back to base paths.
+    A motion found is kept in ``ctx.walked`` for the plan's walking patterns."""
+    joints = np.asarray(held, dtype=float)[7:]
+    path = tuple(p.as_tuple() for p in robot_path)
+    step = DisplaceStep("(displace)", name, source.as_tuple(), object_path[-1].as_tuple(), path,
+                        tuple(p.as_tuple() for p in object_path), (tuple(joints),))
+    from envmanip_tamp.walking.motion import bullet_self_collision
+
+    walked = _walk_step(ctx, _params(ctx), step, joints, joints,
+                        bullet_self_collision(ctx.bullet, ctx.robot.joint_names))
+    if not walked.ok:
+        log.debug("carrying %s: %s", name, walked.detail)
+        return False
+    ctx.walked[(name, path)] = walked.value
+    return True
 
 
 def _walk_step(ctx: PlanningContext, params: WalkingParameters, step: WalkStep | DisplaceStep,

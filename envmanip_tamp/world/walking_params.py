@@ -13,12 +13,19 @@ paths). Its fields, all SI (m, rad, s)::
       double_support: 0.1         # s, both feet on the floor between two steps
       swing_height: 0.05          # m, sole clearance at the top of a swing
       com_height: 0.7607          # m, CoM above the floor in the walking posture
+      stepping_footprint: [0.46, 0.62]  # optional: the rectangle the legs keep in while walking
 
 Step limits bound where the swing foot may land in the frame of the support foot (the sole
 centre's floor pose): ``forward`` / ``backward`` along it, ``outward`` beyond and ``inward``
 short of the nominal ``foot_separation`` across it, and its yaw turned away from the body
 (``turn_out``) or towards it (``turn_in``). The checks of
 :func:`envmanip_tamp.walking.steps.step_violation` read them.
+
+``stepping_footprint`` (length along the heading, width across, m; centred on the base pose,
+optional) bounds the legs through the walking motion, stepping in place, sideways or back:
+a bent knee of a swinging leg reaches ahead of the feet, beyond the walking ``footprint`` of the
+base paths. With walking patterns (``--walking pattern``) the planner plans with the larger of
+the two, so that every stance leaves the robot room to step (without it: the ``footprint``).
 
 ``sole`` must fit in every foot's ``size`` (the physical plate, which footstep collision
 tests use); the ZMP is kept inside ``sole``. Problems are reported by the robot description
@@ -64,7 +71,8 @@ class WalkingParameters:
     sole plate (the larger of the feet's ``size``), m, for footstep collision tests.
     foot_separation, sole_forward: the stance's sole centres, at (sole_forward,
     +-foot_separation/2) in the base frame, m. single_support, double_support: s.
-    swing_height, com_height: m.
+    swing_height, com_height: m. stepping_footprint: the rectangle (length, width; m) bounding
+    the legs while walking, or None (the robot's walking footprint does).
     """
 
     sole: tuple[float, float]
@@ -76,6 +84,7 @@ class WalkingParameters:
     double_support: float
     swing_height: float
     com_height: float
+    stepping_footprint: tuple[float, float] | None = None
 
     @property
     def step_duration(self) -> float:
@@ -89,7 +98,7 @@ def parse_walking(check: _Checker, value: Any,
 
     Raises the reader's :class:`~envmanip_tamp.errors.InputError` on the first problem.
     """
-    data = check.mapping(value, "walking", required=_FIELDS)
+    data = check.mapping(value, "walking", required=_FIELDS, optional=("stepping_footprint",))
     sole = check.vector(data["sole"], "walking.sole", 2, positive=True)
     sizes = list(foot_sizes)
     plate = (max(s[0] for s in sizes), max(s[1] for s in sizes))
@@ -132,4 +141,7 @@ def parse_walking(check: _Checker, value: Any,
                                     positive=True),
         swing_height=check.number(data["swing_height"], "walking.swing_height", positive=True),
         com_height=check.number(data["com_height"], "walking.com_height", positive=True),
+        stepping_footprint=(None if "stepping_footprint" not in data else
+                            tuple(check.vector(data["stepping_footprint"], "walking.stepping_footprint", 2,
+                                               positive=True))),
     )

@@ -87,3 +87,9 @@ walking:
   # centerOfMass of hrp2.urdf at nominal_posture, base at base_height, is 0.76068 m
   # (recomputed by tests/walking/test_walking_parameters.py).
   com_height: 0.7607
+  # The legs' room to step (the footprint plans use with walking patterns): the bounding boxes of
+  # the leg links reach 0.215 m ahead of the base standing in the nominal posture (bent knees over
+  # the toes) and up to 0.22 m stepping sideways, back or turning, behind it at most 0.14 m and
+  # 0.29 m to a side (tests/walking/test_walking_parameters.py recomputes them); the 0.36 m
+  # footprint ends 0.18 m ahead. A released chair 0.21 m ahead touched a swinging shin.
+  stepping_footprint: [0.46, 0.62]

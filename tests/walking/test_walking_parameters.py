@@ -107,3 +107,52 @@ def test_bad_walking_values_are_rejected_naming_the_field(workspace, case):
     assert problem.line is not None and problem.expected
     message = str(caught.value)
     assert "\n" not in message and message.startswith(f"{path}:")
+
+
+def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_back_and_round(params):
+    """hrp2's ``stepping_footprint`` is what its legs need: the leg links' bounding boxes, in the
+    frame of the base between the two soles, stay inside it standing and through walking motions
+    sideways, backwards and turning in place (walking forwards, the legs reach into the free way
+    ahead), and they leave the 0.36 m walking footprint ahead (the reason the field exists)."""
+    import math
+    import tempfile
+    from pathlib import Path
+
+    from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
+    from envmanip_tamp.walking import plan_footsteps, walking_pattern
+    from envmanip_tamp.walking.motion import WalkingMotion, walking_motion
+    from envmanip_tamp.world.scene import load_scene
+    from tests.conftest import BUILTIN_TYPES
+    from tests.walking.floors import free
+    from tests.walking.test_motion import FLOOR_SCENE
+
+    description = load_robot_description(ROBOT_YAML, allowed_roots=[GEOMETRY])
+    robot = PinocchioRobot(description)
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "floor.yaml"
+        path.write_text(FLOOR_SCENE)
+        scene = load_scene(path, movable_types=BUILTIN_TYPES, geometry_roots=(GEOMETRY.resolve(),))
+    world = FclCollisionWorld(scene, robot)
+    legs = np.array([p.link.startswith(("RLEG", "LLEG")) for p in world._link_parts])
+    length, width = params.stepping_footprint
+
+    def reach(q: np.ndarray, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+        corners = world._part_corners(*world._part_transforms(q))[legs].reshape(-1, 3)
+        c, s = math.cos(yaw), math.sin(yaw)
+        ahead = (corners[:, 0] - x) * c + (corners[:, 1] - y) * s
+        across = -(corners[:, 0] - x) * s + (corners[:, 1] - y) * c
+        return float(ahead.max()), float(-ahead.min()), float(np.abs(across).max())
+
+    standing = reach(robot.nominal_configuration((0.0, 0.0, 0.0)), 0.0, 0.0, 0.0)
+    assert description.footprint[0] / 2 < standing[0] <= length / 2  # the knees over the toes
+    for end in ((0.0, -0.5, 0.0), (0.0, 0.5, 0.0), (-0.3, 0.0, 0.0), (0.0, 0.0, 1.5708)):
+        plan = plan_footsteps(np.array([(0.0, 0.0, 0.0), end]), params, free)
+        motion = walking_motion(robot, plan, walking_pattern(plan.footsteps, plan.start, params), params)
+        assert isinstance(motion, WalkingMotion), motion
+        for k in range(len(motion.t)):
+            left, right = motion.sole_targets.poses["left"][k], motion.sole_targets.poses["right"][k]
+            yaw = (left[3] + right[3]) / 2.0
+            x = (left[0] + right[0]) / 2.0 - params.sole_forward * math.cos(yaw)
+            y = (left[1] + right[1]) / 2.0 - params.sole_forward * math.sin(yaw)
+            ahead, behind, side = reach(motion.configuration(k), x, y, yaw)
+            assert ahead <= length / 2 and behind <= length / 2 and side <= width / 2, (end, k)
