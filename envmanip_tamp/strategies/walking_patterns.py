@@ -7,7 +7,9 @@ section) every walk a plan makes is walked on footsteps:
   strategies keep (`envmanip_tamp.strategies.motion_steps`): footsteps along its base path
   (`envmanip_tamp.walking.footsteps.plan_footsteps`), every sole clear of the fixed geometry
   and of the objects where they stand, and, carrying, of the carried object. A walk without
-  footsteps is a sampler failure (``footsteps``), and the strategies try something else;
+  footsteps is a sampler failure (``footsteps``), and the strategies try something else. Each
+  carry the displacement search accepts has its whole-body walking motion too
+  (:func:`carry_walkable`), kept for the plan;
 - for the plan found, :func:`add_walking_patterns` makes each walk and displace step's
   walking pattern (ZMP reference, preview control of the cart-table model,
   `envmanip_tamp.walking.pattern`) and whole-body walking motion
@@ -15,7 +17,8 @@ section) every walk a plan makes is walked on footsteps:
   step after begins with, so that the joint trajectory is continuous from step to step.
   A lifted object is a point mass at its centre in the base frame; pushing is quasi-static
   (no load). A pattern whose ZMP leaves the support polygon's margin or a motion that fails
-  its checks makes the run fail (status ``failed``), never a plan with a gap.
+  its checks leaves the plan on its base paths (`envmanip_tamp.planner.solve` warns), never a
+  plan with a gap; with ``--cost time``, which needs the patterns, the run fails.
 
 Units: m, rad, s.
 """
