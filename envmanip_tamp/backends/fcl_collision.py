@@ -435,6 +435,12 @@ class FclCollisionWorld:
         if FLOOR not in ignore:
             low = np.flatnonzero(self._lowest_z(rotation, translation) < -FLOOR_PENETRATION)
             pairs.update((self._link_parts[i].link, FLOOR) for i in low)
+        # one box around every link first: a robot clear of the scene (most postures) costs one query
+        corners = self._part_corners(rotation, translation).reshape(-1, 3)
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        box = fcl.CollisionObject(fcl.Box(*np.maximum(hi - lo, _MIN_SIZE)), fcl.Transform((lo + hi) / 2.0))
+        if not self._hits(self._solid_manager, box, ignore, first=True):
+            return sorted(pairs)
         for obj, r, t in zip(self._robot_parts, rotation, translation):
             obj.setTransform(fcl.Transform(r, t))
         self._robot_manager.update()

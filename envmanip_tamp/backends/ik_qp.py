@@ -49,6 +49,10 @@ class IkQP:
     upper: np.ndarray | None = None
     lower_limited: np.ndarray | None = None
     upper_limited: np.ndarray | None = None
+    hessian: np.ndarray | None = field(default=None, repr=False)
+    """P in full (dense, both triangles), if the builder kept it."""
+    constraints: np.ndarray | None = field(default=None, repr=False)
+    """A dense, if the builder kept it."""
 
     @property
     def n(self) -> int:
@@ -114,6 +118,9 @@ def solve_qp(qp: IkQP, workspace: QpWorkspace | None = None) -> QpSolution:
     With a ``workspace`` whose solver was built for a QP of the same shape, cones and
     sparsity pattern, that solver's data are updated instead of building a new one.
     """
+    inside = _inside_the_box(qp)
+    if inside is not None:
+        return inside
     signature = (qp.P.shape, qp.A.shape, qp.cones, qp.P.indptr.tobytes(), qp.P.indices.tobytes(),
                  qp.A.indptr.tobytes(), qp.A.indices.tobytes())
     if workspace is not None and workspace.signature == signature:
@@ -131,6 +138,33 @@ def solve_qp(qp: IkQP, workspace: QpWorkspace | None = None) -> QpSolution:
         return QpSolution(np.asarray(solution.x), status, np.asarray(solution.z),
                           np.asarray(solution.s))
     return QpSolution(None, status)
+
+
+def _inside_the_box(qp: IkQP) -> QpSolution | None:
+    """The QP's optimum by one linear solve, when the only inequalities are the box on ``x``
+    and the optimum of the cost under the equality rows alone (the soles) lies inside it: a
+    convex QP whose inequalities do not bind has that optimum (the walking IK's steps, small
+    and in mid range, nearly always). None when that does not hold (clarabel decides)."""
+    if qp.lower is None or qp.upper is None or set(qp.rows) - {"soles", "box"}:
+        return None
+    hessian = qp.hessian if qp.hessian is not None else qp.dense_P()
+    n = hessian.shape[0]
+    if "soles" in qp.rows:
+        equality = (qp.constraints[qp.rows["soles"]] if qp.constraints is not None
+                    else qp.A[qp.rows["soles"]].toarray())
+        m = equality.shape[0]
+        kkt = np.zeros((n + m, n + m))
+        kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = hessian, equality.T, equality
+        rhs = np.concatenate([-qp.q, qp.b[qp.rows["soles"]]])
+    else:
+        kkt, rhs = hessian, -qp.q
+    try:
+        x = np.linalg.solve(kkt, rhs)[:n]
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(x)) or np.any(x < qp.lower) or np.any(x > qp.upper):
+        return None
+    return QpSolution(x, "Solved")
 
 
 @dataclass(frozen=True, slots=True)

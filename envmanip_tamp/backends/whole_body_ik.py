@@ -176,6 +176,8 @@ def build_ik_qp(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
         upper=upper,
         lower_limited=lower_limited,
         upper_limited=upper_limited,
+        hessian=hessian,
+        constraints=dense,
     )
 
 

@@ -13,6 +13,7 @@ import pinocchio as pin
 import pytest
 import scipy.sparse as sp
 
+from envmanip_tamp.backends import ik_qp
 from envmanip_tamp.backends import whole_body_ik as ik
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.samplers.base import Budget, Failure
@@ -120,6 +121,45 @@ def test_qp_pieces_are_inspectable(robot):
     assert np.allclose(qp.A[:12] @ x, qp.b[:12], atol=1e-6)
     assert np.all(qp.A[12:] @ x <= qp.b[12:] + 1e-6)
     assert qp.step(x, robot.nv)[problem.variables] == pytest.approx(x)
+
+
+@pytest.mark.parametrize("radius", [1.0, 0.02])
+def test_a_qp_whose_box_does_not_bind_is_solved_by_one_linear_solve_as_clarabel_solves_it(robot, radius):
+    """Without balance rows (the walking IK), a step that stays inside the box is the optimum
+    of the cost under the sole rows alone; a box that binds (a tiny trust region) is left to
+    clarabel, and both answers keep every constraint."""
+    problem = two_hand_problem(robot)
+    frames = [t.frame for t in problem.hands] + list(problem.soles)
+    kin = ik.kinematics(robot, robot.nominal_configuration(), frames, problem.soles)  # soles on target
+    # hands asked 1 cm off where they are: a small step, as a walking sample's
+    problem = problem.retargeted(hands=tuple(replace(t, position=tuple(kin.placements[t.frame].translation
+                                                                        + [0.01, 0.0, 0.0]), approach=None)
+                                              for t in problem.hands))
+    settings = ik.IkSettings(enforce_balance=False)
+    qp = ik.build_ik_qp(robot, problem, kin, settings, radius=radius)
+    assert set(qp.rows) == {"soles", "box"}
+    fast = ik_qp._inside_the_box(qp)
+    reference = ik.solve_qp(replace(qp, lower=None))  # clarabel's
+    assert reference.status == "Solved"
+    if radius == 1.0:
+        # the exact optimum: clarabel's, to its 1e-6 duality gap (its x may differ where the cost is flat)
+        assert fast is not None
+        hessian = qp.dense_P()
+
+        def cost(x):
+            return 0.5 * x @ hessian @ x + qp.q @ x
+
+        assert cost(fast.x) <= cost(reference.x) + 1e-9
+        assert cost(fast.x) == pytest.approx(cost(reference.x), abs=1e-6)
+        assert np.allclose(qp.A[qp.rows["soles"]] @ fast.x, qp.b[qp.rows["soles"]], atol=1e-9)
+    else:
+        assert fast is None  # the trust region binds
+    x = ik.solve_qp(qp).x
+    assert np.allclose(qp.A[qp.rows["soles"]] @ x, qp.b[qp.rows["soles"]], atol=1e-6)
+    assert np.all(x >= qp.lower - 1e-6) and np.all(x <= qp.upper + 1e-6)
+    # with balance rows the fast path is never taken
+    balanced = ik.build_ik_qp(robot, problem, kin, ik.IkSettings(), radius=radius)
+    assert ik_qp._inside_the_box(balanced) is None
 
 
 def test_a_kept_solver_gives_the_same_steps(robot):
