@@ -19,6 +19,7 @@ from tests.walking.conftest import ROBOT_YAML
 
 def test_hrp2_walking_section_is_parsed(params):
     assert params.sole == (0.22, 0.14)
+    assert params.stepping_footprint == (0.46, 0.62)
     assert params.foot_size == (0.24, 0.14)
     assert params.limits == StepLimits(forward=0.22, backward=0.10, outward=0.12, inward=0.02,
                                        turn_out=0.7, turn_in=0.1)
@@ -90,6 +91,8 @@ BAD_WALKING = {
     "zero single support": ("single_support", 0.0, "walking.single_support"),
     "text duration": ("double_support", "fast", "walking.double_support"),
     "infinite com height": ("com_height", float("inf"), "walking.com_height"),
+    "stepping footprint not a pair": ("stepping_footprint", [0.46], "walking.stepping_footprint"),
+    "negative stepping footprint": ("stepping_footprint", [0.46, -0.62], "walking.stepping_footprint.1"),
 }
 
 
