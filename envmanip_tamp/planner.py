@@ -17,7 +17,7 @@ from envmanip_tamp.errors import EnvmanipError
 from envmanip_tamp.inputs import Inputs
 from envmanip_tamp.plan.model import Metrics, Plan
 from envmanip_tamp.plan.walk_bound import walk_efficiency
-from envmanip_tamp.samplers.base import Failure
+from envmanip_tamp.samplers.base import TIME_LIMIT, Failure
 from envmanip_tamp.samplers.memory_budget import cache_bounds, check_memory
 from envmanip_tamp.samplers.walk_planner_names import LATTICE, walk_planners
 from envmanip_tamp.strategies.context import PlanningContext
@@ -95,6 +95,9 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
             built.cache.max_field_bytes, built.cache.max_grid_bytes = cache_bounds(memory_limit_gb, budget)
         return built
 
+    if time.perf_counter() >= deadline:  # the limit spent reading the inputs: build no world
+        return Plan(status="timeout", reason=f"{TIME_LIMIT} before planning",
+                    metrics=Metrics(planning_time_s=time.perf_counter() - started), **common)
     ctx = context(planning, walking)
     common["joint_names"] = tuple(ctx.robot.joint_names)
     try:

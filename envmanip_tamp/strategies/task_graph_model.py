@@ -50,8 +50,8 @@ import math
 from collections.abc import Collection, Iterator, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
@@ -67,6 +67,9 @@ from envmanip_tamp.symbolic.costs import COSTS, UnknownCostError, cost_criterion
 from envmanip_tamp.world.footprint import Footprint
 from envmanip_tamp.world.scene import MovableObject, Scene
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
+
+if TYPE_CHECKING:  # networkx (0.13 s to import) is loaded when a graph is first made
+    import networkx as nx
 
 __all__ = [
     "ANCHOR_RADIUS",
@@ -196,6 +199,8 @@ def _arcs(nodes: tuple[str, ...], pairs: set[tuple[int, int]], walk: np.ndarray,
           workload: Mapping[str, float]) -> nx.DiGraph:
     """The task graph's arcs both ways between the nodes of each pair (none into the start or
     out of the goal), weighted for each cost criterion."""
+    import networkx as nx
+
     graph = nx.DiGraph()
     graph.add_nodes_from(nodes)
     for i, j in sorted(pairs):

@@ -25,10 +25,12 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Iterator
-
-import networkx as nx
+from typing import TYPE_CHECKING
 
 from envmanip_tamp.samplers.base import stop_if_past
+
+if TYPE_CHECKING:  # networkx (0.13 s to import) is loaded when a graph is first made
+    import networkx as nx
 
 START, GOAL = "start", "goal"
 CLOCK_EVERY = 512
@@ -51,6 +53,8 @@ class RouteSearch:
         self.looked_at = 0
         """Partial routes popped so far (a measure of the search's work)."""
         if START in graph and GOAL in graph:
+            import networkx as nx
+
             self._to_goal = nx.single_source_dijkstra_path_length(graph.reverse(copy=False), GOAL, weight=weight)
         else:
             self._to_goal = {}
