@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from envmanip_tamp.errors import InputError
+from envmanip_tamp.world.footprint import convex_hull
 from envmanip_tamp.world.robot import SIDES, RobotDescription
 
 BasePose = tuple[float, float, float]
@@ -253,30 +254,6 @@ def _side(side: str) -> str:
     if side not in SIDES:
         raise ValueError(f"unknown side {side!r}; expected one of {', '.join(SIDES)}")
     return side
-
-
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Convex hull of 2-D points (m), counter-clockwise, collinear points dropped.
-
-    Andrew's monotone chain; ``points`` has shape (N, 2).
-    """
-    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points, dtype=float)})
-    if len(pts) <= 2:
-        return np.array(pts, dtype=float).reshape(-1, 2)
-
-    def cross(o, a, b) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    def chain(sequence):
-        hull: list[tuple[float, float]] = []
-        for p in sequence:
-            while len(hull) >= 2 and cross(hull[-2], hull[-1], p) <= 0.0:
-                hull.pop()
-            hull.append(p)
-        return hull
-
-    lower, upper = chain(pts), chain(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
 
 
 def polygon_margin(polygon: np.ndarray, point: np.ndarray) -> float:

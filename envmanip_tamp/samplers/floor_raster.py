@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sp_fft
 
-from envmanip_tamp.world.footprint import Footprint
+from envmanip_tamp.world.footprint import Footprint, convex_hull
 from envmanip_tamp.world.shapes import Pose2D, wrap_angle
 
 BIN_SAMPLES = 9
@@ -247,7 +247,7 @@ def _turned_polygon_hits(fp: Footprint, rot: np.ndarray, centres: np.ndarray, pt
         cos_half = float(np.clip(np.einsum("ij,ij->", rot[0], rot[-1]) / 2.0, -1.0, 1.0))  # cos of the turn
         far = float(np.hypot(fp.vertices[:, 0], fp.vertices[:, 1]).max())
         inflate += far * (1.0 - math.sqrt((1.0 + cos_half) / 2.0))
-        v = _convex_hull(np.concatenate([v[0], v[-1]]))[None, :, :]
+        v = convex_hull(np.concatenate([v[0], v[-1]]))[None, :, :]
     edges = np.roll(v, -1, axis=1) - v
     normals = np.stack([edges[..., 1], -edges[..., 0]], -1)
     normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
@@ -273,25 +273,6 @@ def _turned_polygon_hits(fp: Footprint, rot: np.ndarray, centres: np.ndarray, pt
     out = np.zeros(len(pts), dtype=bool)
     out[near] = hits.any(axis=0)
     return out
-
-
-def _convex_hull(points: np.ndarray) -> np.ndarray:
-    """The convex hull (CCW vertices, (K, 2)) of (M, 2) ``points`` (Andrew's monotone chain)."""
-    pts = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)  # sorted by x, then y
-    if len(pts) < 3:
-        return pts
-
-    def half(rows: np.ndarray) -> list[np.ndarray]:
-        chain: list[np.ndarray] = []
-        for p in rows:
-            while len(chain) >= 2 and ((chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
-                                       - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])) <= 0.0:
-                chain.pop()
-            chain.append(p)
-        return chain
-
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
 
 
 def footprint_kernel(footprint: tuple[float, float], spec: GridSpec, h: int, inflate: float,

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from envmanip_tamp.world.footprint import Footprint, separation
+from envmanip_tamp.world.footprint import Footprint, convex_hull, separation
 from envmanip_tamp.world.shapes import Pose2D
 from envmanip_tamp.world.walking_params import WalkingParameters
 
@@ -142,8 +142,6 @@ def swing_footprint(lift: Pose2D, land: Pose2D, params: WalkingParameters) -> Fo
     ahead of the toe for them leaves no footsteps out of a stance next to an object just
     released (``doorway_chair``, ``paper_lab``): the legs are checked in 3-D by the whole-body
     walking motion instead."""
-    from envmanip_tamp.backends.pinocchio_robot import convex_hull
-
     plates = [sole_footprint(pose, params).vertices for pose in (lift, land)]
     hull = convex_hull(np.vstack(plates))
     return Footprint(tuple(hull.mean(axis=0)), hull)

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from envmanip_tamp.walking.steps import Feet, Footstep, other
+from envmanip_tamp.world.footprint import convex_hull
 from envmanip_tamp.world.shapes import Box, Pose2D
 from envmanip_tamp.world.walking_params import WalkingParameters
 
@@ -161,7 +162,7 @@ def support_polygon(phase: SupportPhase, params: WalkingParameters) -> np.ndarra
     points = np.vstack([pose.transform_points(corners) for pose in phase.soles])
     if len(phase.soles) == 1:
         return points
-    return _convex_hull(points)
+    return convex_hull(points)
 
 
 def walking_start(point: tuple[float, float], feet: Feet, params: WalkingParameters,
@@ -188,24 +189,6 @@ def walking_start(point: tuple[float, float], feet: Feet, params: WalkingParamet
             lo = share
     q = p + hi * (mid - p)
     return (float(q[0]), float(q[1]))
-
-
-def _convex_hull(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull of a few 2-D points (Andrew's monotone chain; plain
-    floats, faster than scipy's Qhull for the 8 corners of two soles)."""
-    pts = sorted(map(tuple, points.tolist()))
-
-    def chain(sequence):
-        hull: list[tuple[float, float]] = []
-        for p in sequence:
-            while len(hull) >= 2 and ((hull[-1][0] - hull[-2][0]) * (p[1] - hull[-2][1])
-                                      - (hull[-1][1] - hull[-2][1]) * (p[0] - hull[-2][0])) <= 1e-15:
-                hull.pop()
-            hull.append(p)
-        return hull
-
-    lower, upper = chain(pts), chain(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1])
 
 
 def polygon_margins(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:

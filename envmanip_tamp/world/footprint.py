@@ -174,3 +174,28 @@ def rectangle_gaps(centres: np.ndarray, axes: np.ndarray, half: np.ndarray, corn
 def overlaps(a: Footprint, b: Footprint, tol: float = 1e-3) -> bool:
     """True if the footprints overlap by more than ``tol`` (m); touching is allowed."""
     return separation(a, b) < -tol
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull of 2-D points (m), counter-clockwise, collinear points dropped (the one hull
+    of the package: support polygons, ZMP polygons, carried bodies' turned parts).
+
+    Andrew's monotone chain; ``points`` has shape (N, 2).
+    """
+    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points, dtype=float)})
+    if len(pts) <= 2:
+        return np.array(pts, dtype=float).reshape(-1, 2)
+
+    def cross(o, a, b) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    def chain(sequence):
+        hull: list[tuple[float, float]] = []
+        for p in sequence:
+            while len(hull) >= 2 and cross(hull[-2], hull[-1], p) <= 0.0:
+                hull.pop()
+            hull.append(p)
+        return hull
+
+    lower, upper = chain(pts), chain(reversed(pts))
+    return np.array(lower[:-1] + upper[:-1], dtype=float)
