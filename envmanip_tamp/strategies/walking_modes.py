@@ -7,7 +7,6 @@ only. The command line builds its choices from here, so that ``envmanip --help``
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -48,8 +47,6 @@ def planning_scene(scene: Scene, walking: str) -> Scene:
 
     obstacles = [Footprint.of_shape(f.shape, f.pose) for f in scene.fixed] + [m.footprint() for m in scene.movable]
 
-    goal = scene.goal
-    headings = [goal.yaw] if goal.yaw is not None else [2.0 * math.pi * k / 16 for k in range(16)]
-    if not room(scene.start) or not any(room(goal.pose(yaw)) for yaw in headings):
+    if not room(scene.start) or not any(room(scene.goal.pose(yaw)) for yaw in scene.goal.headings()):
         return scene
     return stepping

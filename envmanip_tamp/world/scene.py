@@ -84,6 +84,13 @@ class Goal:
     def pose(self, default_yaw: float = 0.0) -> Pose2D:
         return Pose2D(self.x, self.y, self.yaw if self.yaw is not None else default_yaw)
 
+    def headings(self) -> list[float]:
+        """The headings (rad) to try the robot standing at the goal with: its yaw, or
+        `GOAL_HEADINGS` evenly spaced when the heading is free."""
+        if self.yaw is not None:
+            return [self.yaw]
+        return [2 * math.pi * k / GOAL_HEADINGS for k in range(GOAL_HEADINGS)]
+
 
 @dataclass(frozen=True, slots=True)
 class Scene:
@@ -292,7 +299,7 @@ def _check_goal(reader: FieldReader, scene: Scene, fixed_fps: list[tuple[FixedOb
     inside the bounds and clear of fixed geometry."""
     lower, upper = scene.bounds
     g = scene.goal
-    headings = [g.yaw] if g.yaw is not None else [2 * math.pi * k / GOAL_HEADINGS for k in range(GOAL_HEADINGS)]
+    headings = g.headings()
     if not _in_bounds(scene, g.x, g.y):
         reader.add("goal", "the goal lies outside the bounds", f"a position inside {list(map(list, scene.bounds))}")
         return
