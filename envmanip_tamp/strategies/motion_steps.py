@@ -214,6 +214,19 @@ def relative_points(frame: Pose2D, points: np.ndarray) -> np.ndarray:
     return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
 
 
+def carrying_tests(ctx: PlanningContext, name: str, source: Pose2D, stance: Pose2D, grasp_q: np.ndarray,
+                   deadline: float | None) -> dict[str, object]:
+    """The displacement search's carrying tests (`envmanip_tamp.samplers.displacement_location.
+    search_displacement_location` keywords) for the robot that grasped ``name`` (standing at
+    ``source``) from ``stance`` with ``grasp_q``: ``plan_carry`` (around the holding posture's
+    silhouette), ``posture_free`` (`held_posture_check`) and ``walkable``
+    (`carry_walking_check`)."""
+    posture = held_posture_check(ctx, name, grasp_q, stance)
+    return {"plan_carry": lambda a, b: plan_carry(ctx, name, source, stance, a, b, deadline=deadline,
+                                                  posture=posture),
+            "posture_free": posture, "walkable": carry_walking_check(ctx, name, source, grasp_q)}
+
+
 def carry_walking_check(ctx: PlanningContext, name: str, source: Pose2D, held: np.ndarray):
     """The displacement search's ``walkable`` with walking patterns (the carry's whole-body
     walking motion, `envmanip_tamp.strategies.walking_patterns.carry_walkable`), else None."""

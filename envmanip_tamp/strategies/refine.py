@@ -53,13 +53,11 @@ from envmanip_tamp.strategies.motion_steps import (
     STANCE_TRIES,
     STRAIGHT_MOTION_BUDGET,
     STRAIGHT_STANCE_BUDGET,
-    carry_walking_check,
+    carrying_tests,
     fmt_pose,
     heading_towards,
-    held_posture_check,
     near,
     out_of_time,
-    plan_carry,
     reach_at,
     release_at,
     starting_with,
@@ -126,16 +124,13 @@ def refine_route(ctx: PlanningContext, route: Sequence[str], *,
 
         if past(deadline):
             return out_of_time(f"before the displacement of {name}")
-        posture = held_posture_check(ctx, name, grasp_q, s.pose)
         displacement = ctx.stats.call(
             "displacing-location", search_displacement_location, obj.type.shape, poses[name], s.pose, obj.range,
             object_free=lambda p, n=name: not ctx.collision.object_footprint_collides(n, p),
             robot_free=lambda p, n=name: not ctx.collision.footprint_collides(p, ignore=(n,)),
             corridors=[corridor], budget=DISPLACEMENT_BUDGET.until(deadline), release_free=can_release,
             robot_radius=body_radius(ctx.scene.robot.footprint),
-            plan_carry=lambda a, b, n=name, src=poses[name], st=s.pose, held=posture: plan_carry(
-                ctx, n, src, st, a, b, deadline=deadline, posture=held),
-            posture_free=posture, walkable=carry_walking_check(ctx, name, poses[name], grasp_q))
+            **carrying_tests(ctx, name, poses[name], s.pose, grasp_q, deadline))
         if not displacement.ok:
             return Outcome.fail(displacement.failure, f"displacement of {name}: {displacement.detail}")
         d = displacement.value

@@ -37,11 +37,9 @@ from envmanip_tamp.strategies.motion_steps import (
     STANCE_BUDGET,
     STRAIGHT_MOTION_BUDGET,
     STRAIGHT_STANCE_BUDGET,
-    carry_walking_check,
+    carrying_tests,
     heading_towards,
-    held_posture_check,
     near,
-    plan_carry,
     reach_at,
     release_at,
     starting_with,
@@ -315,7 +313,6 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
         return release is not None
 
     with ctx.collision.without(others):
-        posture = held_posture_check(ctx, obj, grasp_q, conf.pose)
         out = ctx.stats.call(
             "displacing-location", search_displacement_location, movable.type.shape, pose.pose, conf.pose,
             movable.range,
@@ -324,10 +321,8 @@ def displacing_location(world: StreamWorld, inputs: Sequence[object], context: C
             robot_free=lambda p: not ctx.collision.footprint_collides(p, ignore=(obj,)),
             corridors=corridors, budget=DISPLACEMENT_BUDGET.until(world.deadline), release_free=can_release,
             robot_radius=body_radius(ctx.scene.robot.footprint),
-            plan_carry=lambda a, b: plan_carry(ctx, obj, pose.pose, conf.pose, a, b, deadline=world.deadline,
-                                               posture=posture),
-            posture_free=posture, walkable=carry_walking_check(ctx, obj, pose.pose, grasp_q),
-            planned_carries=PLANNED_CARRIES * (1 + attempt))
+            planned_carries=PLANNED_CARRIES * (1 + attempt),
+            **carrying_tests(ctx, obj, pose.pose, conf.pose, grasp_q, world.deadline))
     if not out.ok:
         return Outcome.fail(out.failure, out.detail)
     d = out.value
