@@ -19,8 +19,10 @@ system; its gains come from the discrete algebraic Riccati equation
 length and the weights, so :func:`preview_gains` caches them.
 
 Speed: the preview sums of all samples are one matrix product; the remaining closed loop is
-a stable linear time-invariant system, run as transfer functions by :func:`scipy.signal.lfilter`
-(exactly the recurrence, in C) for both axes at once.
+a stable linear time-invariant system of four states, run in blocks of :data:`BLOCK` samples
+(:func:`_closed_loop`): within a block its response is one product with the block's impulse
+responses, and only the state at each block's start is carried from block to block. That is
+the recurrence itself, regrouped, with no import of :mod:`scipy.signal` (about 1 s).
 """
 
 from __future__ import annotations
@@ -30,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
-from scipy.signal import lfilter, ss2tf
 
 GRAVITY = 9.81
 """m/s^2."""
@@ -44,6 +45,9 @@ Q_ERROR = 1.0
 R_JERK = 1e-6
 """Weight of the jerk input (s^6/m^2), Kajita et al. 2003: R = 1e-6 with Q_e = 1."""
 
+BLOCK = 64
+"""Samples per block of the closed loop's blocked response (:func:`_closed_loop`)."""
+
 
 @dataclass(frozen=True, slots=True, eq=False)
 class PreviewGains:
@@ -51,8 +55,8 @@ class PreviewGains:
 
     dt: control period (s). com_height: z_c (m). a (3, 3), b (3,), c (3,): the model.
     gi: integral gain. gx (3,): state feedback. gp (N,): preview gains of p_ref[k+1..k+N].
-    den (5,), num_ref (3, 5), num_feed (3, 5): the closed loop as transfer functions from
-    the reference and from the preview term to c, c', c'' (for :func:`scipy.signal.lfilter`).
+    free (L, 3, 4), forced (L, 3, L, 2), carry (4, 4), carried (4, L, 2): the closed loop's
+    blocked response over ``L`` = :data:`BLOCK` samples (:func:`_block_response`).
     """
 
     dt: float
@@ -63,9 +67,10 @@ class PreviewGains:
     gi: float
     gx: np.ndarray
     gp: np.ndarray
-    den: np.ndarray
-    num_ref: np.ndarray
-    num_feed: np.ndarray
+    free: np.ndarray
+    forced: np.ndarray
+    carry: np.ndarray
+    carried: np.ndarray
 
     @property
     def horizon(self) -> int:
@@ -112,11 +117,51 @@ def preview_gains(dt: float, com_height: float, preview: float = PREVIEW_TIME,
     m[1:, 1:] = a - np.outer(b, gi * c + gx)
     n_in = np.column_stack([np.concatenate([[-1.0], gi * b]), np.concatenate([[0.0], -b])])
     out = np.hstack([np.zeros((3, 1)), np.eye(3)])
-    num_ref, den = ss2tf(m, n_in, out, np.zeros((3, 2)), input=0)
-    num_feed, _ = ss2tf(m, n_in, out, np.zeros((3, 2)), input=1)
-    for array in (a, b, c, gx, gp, den, num_ref, num_feed):
+    blocked = _block_response(m, n_in, out, BLOCK)
+    for array in (a, b, c, gx, gp, *blocked):
         array.setflags(write=False)
-    return PreviewGains(dt, com_height, a, b, c, gi, gx, gp, den, num_ref, num_feed)
+    return PreviewGains(dt, com_height, a, b, c, gi, gx, gp, *blocked)
+
+
+def _block_response(m: np.ndarray, n_in: np.ndarray, out: np.ndarray,
+                    length: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The response over ``length`` samples of ``z[k+1] = m z[k] + n_in u[k]``,
+    ``y[k] = out z[k]``: ``free`` (L, 3, 4) maps the block's first state to its outputs,
+    ``forced`` (L, 3, L, 2) its inputs to its outputs (zero state), ``carry`` = m^L and
+    ``carried`` (4, L, 2) map the first state and the inputs to the next block's first state."""
+    powers = [np.eye(len(m))]
+    for _ in range(length):
+        powers.append(m @ powers[-1])
+    free = np.stack([out @ powers[i] for i in range(length)])
+    # y[i] = out m^i z[0] + sum_{j < i} out m^(i-1-j) n_in u[j]
+    impulse = np.stack([out @ powers[i] @ n_in for i in range(length)])  # (L, 3, 2)
+    forced = np.zeros((length, out.shape[0], length, n_in.shape[1]))
+    for i in range(1, length):
+        forced[i, :, :i, :] = impulse[i - 1::-1].transpose(1, 0, 2)
+    carried = np.stack([powers[length - 1 - j] @ n_in for j in range(length)], axis=1)
+    return free, forced, powers[length], carried
+
+
+def _closed_loop(gains: PreviewGains, inputs: np.ndarray) -> np.ndarray:
+    """The closed loop's outputs c, c', c'' (K, 3, A) from rest at the origin, for ``inputs``
+    (K, 2, A): the reference and the preview term of ``A`` independent axes, each sample."""
+    count, width, axes = inputs.shape
+    length = gains.free.shape[0]
+    blocks = -(-count // length)
+    padded = np.zeros((blocks * length, width, axes))
+    padded[:count] = inputs
+    u = padded.reshape(blocks, length * width, axes)
+    forced = gains.forced.reshape(length * gains.forced.shape[1], length * width)
+    outputs = (forced @ u).reshape(blocks, length, -1, axes)        # zero-state response
+    carried = gains.carried.reshape(len(gains.carry), length * width)
+    pushed = carried @ u                                              # (B, 4, A)
+    starts = np.empty((blocks, len(gains.carry), axes))
+    state = np.zeros((len(gains.carry), axes))
+    for k in range(blocks):
+        starts[k] = state
+        state = gains.carry @ state + pushed[k]
+    outputs += np.einsum("ios,bsa->bioa", gains.free, starts)
+    return outputs.reshape(blocks * length, -1, axes)[:count]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -151,9 +196,8 @@ def preview_control(zmp_reference: np.ndarray, gains: PreviewGains,
     # feed[k] = sum_{j=1..N} gp[j-1] ref[k+j], for both axes at once.
     windows = np.lib.stride_tricks.sliding_window_view(future, n, axis=0)[:count]
     feed = windows @ gains.gp
-    # The closed loop (a stable 4-state linear system, poles |z| < 0.99 for HRP-2) filtered
-    # in one pass per output, from rest at the origin.
-    x = np.stack([lfilter(gains.num_ref[i], gains.den, ref, axis=0)
-                  + lfilter(gains.num_feed[i], gains.den, feed, axis=0) for i in range(3)], axis=1)
+    # The closed loop (a stable 4-state linear system, poles |z| < 0.99 for HRP-2), from
+    # rest at the origin, both axes at once.
+    x = _closed_loop(gains, np.stack([ref, feed], axis=1))
     zmp = np.einsum("i,kij->kj", gains.c, x) + origin
     return CartTableTrajectory(x[:, 0, :] + origin, x[:, 1, :], x[:, 2, :], zmp)
