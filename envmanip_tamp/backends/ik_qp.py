@@ -9,7 +9,7 @@ between QPs of one sparsity pattern and updates its data instead of rebuilding i
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import clarabel
 import numpy as np
@@ -36,11 +36,15 @@ class IkQP:
     constraint family (``soles``, ``balance``, ``box``). lower, upper: the box on ``x``
     (also present as rows of ``A``); lower_limited, upper_limited: which box sides come
     from joint limits rather than the trust region (bool (n,) each).
+
+    P and A are None in a QP built without them (`build_ik_qp` with ``sparse=False``): its
+    dense ``hessian`` and ``constraints`` and its ``layout`` then make them when a solver
+    needs them (:meth:`sparse`); the walking IK's steps mostly need no solver at all.
     """
 
-    P: sp.csc_matrix
+    P: sp.csc_matrix | None
     q: np.ndarray
-    A: sp.csc_matrix
+    A: sp.csc_matrix | None
     b: np.ndarray
     cones: tuple[Cone, ...]
     variables: np.ndarray | None = None
@@ -53,11 +57,24 @@ class IkQP:
     """P in full (dense, both triangles), if the builder kept it."""
     constraints: np.ndarray | None = field(default=None, repr=False)
     """A dense, if the builder kept it."""
+    layout: QpLayout | None = field(default=None, repr=False)
+    """The sparsity patterns P and A are made on, or None (exact zeros left out)."""
 
     @property
     def n(self) -> int:
         """Number of variables."""
-        return self.P.shape[0]
+        return len(self.q)
+
+    def sparse(self) -> IkQP:
+        """This QP with its CSC ``P`` and ``A`` (itself if it has them)."""
+        if self.P is not None and self.A is not None:
+            return self
+        if self.hessian is None or self.constraints is None:
+            raise ValueError("a QP without P and A needs its dense hessian and constraints")
+        upper = np.triu(self.hessian)
+        if self.layout is None:
+            return replace(self, P=dense_to_csc(upper), A=dense_to_csc(self.constraints))
+        return replace(self, P=self.layout.P.matrix(self.hessian), A=self.layout.A.matrix(self.constraints))
 
     def step(self, x: np.ndarray, nv: int) -> np.ndarray:
         """The full tangent step (nv,) of a solution ``x`` (zeros off the variables)."""
@@ -121,6 +138,7 @@ def solve_qp(qp: IkQP, workspace: QpWorkspace | None = None) -> QpSolution:
     inside = _inside_the_box(qp)
     if inside is not None:
         return inside
+    qp = qp.sparse()
     signature = (qp.P.shape, qp.A.shape, qp.cones, qp.P.indptr.tobytes(), qp.P.indices.tobytes(),
                  qp.A.indptr.tobytes(), qp.A.indices.tobytes())
     if workspace is not None and workspace.signature == signature:

@@ -65,7 +65,6 @@ from envmanip_tamp.backends.ik_qp import (
     IkQP,
     QpSolution,
     QpWorkspace,
-    dense_to_csc,
     solve_qp,
 )
 from envmanip_tamp.backends.ik_tasks import (
@@ -95,11 +94,13 @@ __all__ = [
 # --- the QP ----------------------------------------------------------------------------------
 
 def build_ik_qp(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
-                settings: IkSettings = IkSettings(), radius: float = 1.0) -> IkQP:
+                settings: IkSettings = IkSettings(), radius: float = 1.0, *, sparse: bool = True) -> IkQP:
     """The QP of one IK step at ``kin.q`` (see the module docstring).
 
     The QP's variables are the velocity entries ``problem.variables`` of ``dq``; the others
     stay 0. radius: scale (0, 1] of the trust region and of the per-step task clipping.
+    sparse: make the CSC ``P`` and ``A`` now (else :func:`solve_qp` makes them if it calls
+    clarabel, `IkQP.sparse`).
     """
     variables = problem.variables
     n = len(variables)
@@ -164,10 +165,10 @@ def build_ik_qp(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
     cones.append(Cone("nonneg", nonneg))
     layout = problem.layout(settings.enforce_balance)
     dense = np.vstack(blocks)
-    return IkQP(
-        P=dense_to_csc(np.triu(hessian)) if layout is None else layout.P.matrix(hessian),
+    qp = IkQP(
+        P=None,
         q=gradient,
-        A=dense_to_csc(dense) if layout is None else layout.A.matrix(dense),
+        A=None,
         b=np.concatenate(rhs),
         cones=tuple(cones),
         variables=variables,
@@ -178,7 +179,9 @@ def build_ik_qp(robot: PinocchioRobot, problem: IkProblem, kin: Kinematics,
         upper_limited=upper_limited,
         hessian=hessian,
         constraints=dense,
+        layout=layout,
     )
+    return qp.sparse() if sparse else qp
 
 
 def _walking_terms(problem: IkProblem, kin: Kinematics, task_step: float):
@@ -271,7 +274,7 @@ def solve_ik(robot: PinocchioRobot, problem: IkProblem, seed: np.ndarray,
             break
         if iterations >= settings.max_iterations:
             break
-        qp = build_ik_qp(robot, problem, kin, settings, radius)
+        qp = build_ik_qp(robot, problem, kin, settings, radius, sparse=False)
         solution = solve_qp(qp, workspace)
         iterations += 1
         if solution.x is not None:
