@@ -48,6 +48,11 @@ CARRY_DETOUR = 3.0
 """A planned carrying motion may be at most this many times as long as the straight one..."""
 CARRY_SLACK = 0.5
 """... plus this much (m): a pose that takes a long walk round to reach is no closer."""
+WALKING_REJECTIONS = 3
+"""Carries the robot may fail to walk (``walkable``) before a search gives up (``BUDGET``):
+a walking motion costs 0.3-1 s, and where three fail from one stance the holding posture
+there is what fails (a lean that takes a hip beyond its limit, an arm near a shelf), which
+another stance or grasp of the strategies' mends and another place seldom does."""
 
 
 class SweptRegion(Protocol):
@@ -119,6 +124,7 @@ def search_displacement_location(
     robot_radius: float = ROBOT_TURN_RADIUS,
     posture_free: Callable[[Sequence[Pose2D]], bool] | None = None,
     walkable: Callable[[Sequence[Pose2D], Sequence[Pose2D]], bool] | None = None,
+    walking_rejections: int = WALKING_REJECTIONS,
 ) -> Outcome[Displacement]:
     """Find the closest pose within range that keeps every corridor free.
 
@@ -151,6 +157,8 @@ def search_displacement_location(
         walkable: whether the robot walks the carry (its robot and object paths) with its
             footsteps, walking pattern and whole-body walking motion, asked last of a carry
             that passed every other test (the dearest test); None not to ask.
+        walking_rejections: how many carries may fail ``walkable`` before the search gives
+            up (``BUDGET``, `WALKING_REJECTIONS`).
 
     Candidates are visited in the order of `candidate_poses`; the first that passes every
     test is returned, so the result does not depend on the machine's speed (only a deadline
@@ -184,6 +192,9 @@ def search_displacement_location(
                         pose, release, tuple(robot_path), tuple(object_path), from_pose.distance_to(pose)))
                 why = found
             rejected[why] += 1
+            if rejected["walking"] >= walking_rejections:
+                return Outcome.fail(Failure.BUDGET, f"{_summary(rejected)}: the robot walks none of "
+                                                    f"{walking_rejections} carries from this stance")
     return Outcome.fail(Failure.NO_CANDIDATE, _summary(rejected))
 
 

@@ -13,8 +13,8 @@ import pytest
 from envmanip_tamp.inputs import load_inputs
 from envmanip_tamp.plan.model import DisplaceStep, WalkStep
 from envmanip_tamp.planner import solve
-from envmanip_tamp.samplers.base import Budget
-from envmanip_tamp.samplers.displacement_location import search_displacement_location
+from envmanip_tamp.samplers.base import Budget, Failure
+from envmanip_tamp.samplers.displacement_location import WALKING_REJECTIONS, search_displacement_location
 from envmanip_tamp.strategies.walking_modes import NONE, PATTERN, planning_scene
 from envmanip_tamp.validation import validate_plan
 from envmanip_tamp.world.shapes import Box, Pose2D
@@ -46,7 +46,7 @@ def test_the_walking_motion_is_asked_last_and_a_carry_it_refuses_is_skipped():
 
     def walkable(robot_path, object_path) -> bool:
         asked.append("walk")
-        if len(refused) < 3:
+        if len(refused) < WALKING_REJECTIONS - 1:
             refused.append(robot_path[-1])
             return False
         return True
@@ -60,9 +60,25 @@ def test_the_walking_motion_is_asked_last_and_a_carry_it_refuses_is_skipped():
         Box((0.45, 0.45, 0.9)), Pose2D(3.0, 2.0, 0.0), Pose2D(2.45, 2.0, 0.0), 1.5, object_free=free,
         robot_free=free, corridors=[], budget=Budget(attempts=500, time_s=30.0), release_free=release_free,
         walkable=walkable)
-    assert out.ok and len(refused) == 3
+    assert out.ok and len(refused) == WALKING_REJECTIONS - 1
     assert out.value.release_stance not in refused
-    assert asked == ["release", "walk"] * 4  # each walking motion after its release check
+    assert asked == ["release", "walk"] * WALKING_REJECTIONS  # each walking motion after its release check
+
+
+def test_a_search_gives_up_once_the_robot_walks_none_of_a_few_carries():
+    walked: list[Pose2D] = []
+
+    def walkable(robot_path, object_path) -> bool:
+        walked.append(robot_path[-1])
+        return False
+
+    free = lambda pose: True
+    out = search_displacement_location(
+        Box((0.45, 0.45, 0.9)), Pose2D(3.0, 2.0, 0.0), Pose2D(2.45, 2.0, 0.0), 1.5, object_free=free,
+        robot_free=free, corridors=[], budget=Budget(attempts=500, time_s=30.0), walkable=walkable)
+    assert not out.ok and out.failure is Failure.BUDGET  # given up, nothing proven
+    assert len(walked) == WALKING_REJECTIONS == len(set(walked))
+    assert f"walks none of {WALKING_REJECTIONS} carries" in out.detail
 
 
 @pytest.fixture(scope="module")
