@@ -83,3 +83,9 @@ walking:
   # CoM height of the walking posture: pinocchio's centerOfMass of the planning URDF at
   # nominal_posture, base at base_height, is 0.87665 m.
   com_height: 0.8767
+  # The legs' room to step (the footprint plans use with walking patterns): the bounding boxes
+  # of the leg links reach 0.225 m ahead of the base standing in the nominal posture and up to
+  # 0.256 m stepping sideways, back or turning in place, behind it at most 0.175 m and 0.37 m
+  # to a side (tests/walking/test_walking_parameters.py recomputes them); the 0.46 m footprint
+  # ends 0.23 m ahead. A released chair touched a shin in the first steps away from it.
+  stepping_footprint: [0.52, 1.12]

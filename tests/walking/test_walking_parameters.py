@@ -112,11 +112,14 @@ def test_bad_walking_values_are_rejected_naming_the_field(workspace, case):
     assert "\n" not in message and message.startswith(f"{path}:")
 
 
-def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_back_and_round(params):
-    """hrp2's ``stepping_footprint`` is what its legs need: the leg links' bounding boxes, in the
-    frame of the base between the two soles, stay inside it standing and through walking motions
-    sideways, backwards and turning in place (walking forwards, the legs reach into the free way
-    ahead), and they leave the 0.36 m walking footprint ahead (the reason the field exists)."""
+@pytest.mark.parametrize(("robot_name", "leg_prefixes"), [("hrp2", ("RLEG", "LLEG")), ("talos", ("leg_",))])
+def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_back_and_round(
+        robot_name, leg_prefixes):
+    """A robot's ``stepping_footprint`` is what its legs need: the leg links' bounding boxes, in
+    the frame of the base between the two soles, stay inside it standing and through walking
+    motions sideways, backwards and turning in place (walking forwards, the legs reach into the
+    free way ahead), and stepping they leave the walking footprint ahead (the reason the field
+    exists; hrp2's knees already do standing)."""
     import math
     import tempfile
     from pathlib import Path
@@ -124,19 +127,25 @@ def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_ba
     from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
     from envmanip_tamp.walking import plan_footsteps, walking_pattern
     from envmanip_tamp.walking.motion import WalkingMotion, walking_motion
+    from envmanip_tamp.world.robot_packages import package_share
     from envmanip_tamp.world.scene import load_scene
     from tests.conftest import BUILTIN_TYPES
     from tests.walking.floors import free
     from tests.walking.test_motion import FLOOR_SCENE
 
-    description = load_robot_description(ROBOT_YAML, allowed_roots=[GEOMETRY])
+    if robot_name == "talos" and package_share("example-robot-data") is None:
+        pytest.skip("needs the extra envmanip-tamp[robots] (example-robot-data)")
+    description = load_robot_description(GEOMETRY / "robots" / f"{robot_name}.yaml", allowed_roots=[GEOMETRY])
+    params = description.walking
     robot = PinocchioRobot(description)
+    assert "model: hrp2" in FLOOR_SCENE
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "floor.yaml"
-        path.write_text(FLOOR_SCENE)
+        path.write_text(FLOOR_SCENE.replace("model: hrp2", f"model: {robot_name}"))
         scene = load_scene(path, movable_types=BUILTIN_TYPES, geometry_roots=(GEOMETRY.resolve(),))
     world = FclCollisionWorld(scene, robot)
-    legs = np.array([p.link.startswith(("RLEG", "LLEG")) for p in world._link_parts])
+    legs = np.array([p.link.startswith(leg_prefixes) for p in world._link_parts])
+    assert legs.sum() >= 6
     length, width = params.stepping_footprint
 
     def reach(q: np.ndarray, x: float, y: float, yaw: float) -> tuple[float, float, float]:
@@ -147,7 +156,10 @@ def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_ba
         return float(ahead.max()), float(-ahead.min()), float(np.abs(across).max())
 
     standing = reach(robot.nominal_configuration((0.0, 0.0, 0.0)), 0.0, 0.0, 0.0)
-    assert description.footprint[0] / 2 < standing[0] <= length / 2  # the knees over the toes
+    assert standing[0] <= length / 2
+    if robot_name == "hrp2":
+        assert description.footprint[0] / 2 < standing[0]  # the knees over the toes
+    farthest = 0.0
     for end in ((0.0, -0.5, 0.0), (0.0, 0.5, 0.0), (-0.3, 0.0, 0.0), (0.0, 0.0, 1.5708)):
         plan = plan_footsteps(np.array([(0.0, 0.0, 0.0), end]), params, free)
         motion = walking_motion(robot, plan, walking_pattern(plan.footsteps, plan.start, params), params)
@@ -159,3 +171,5 @@ def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_ba
             y = (left[1] + right[1]) / 2.0 - params.sole_forward * math.sin(yaw)
             ahead, behind, side = reach(motion.configuration(k), x, y, yaw)
             assert ahead <= length / 2 and behind <= length / 2 and side <= width / 2, (end, k)
+            farthest = max(farthest, ahead)
+    assert farthest > description.footprint[0] / 2
