@@ -63,7 +63,7 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
             floor before anything is built (`envmanip_tamp.samplers.memory_budget`): a floor
             whose estimate exceeds it raises `MemoryLimitError` (exit 2); None: no bound.
     """
-    from envmanip_tamp.validation import validate_plan
+    from envmanip_tamp.validation import ValidationTimeout, validate_plan
     from envmanip_tamp.validation.base import WALKING_CHECKS
 
     if walk_planner not in walk_planners():
@@ -100,76 +100,80 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
                     metrics=Metrics(planning_time_s=time.perf_counter() - started), **common)
     ctx = context(planning, walking)
     common["joint_names"] = tuple(ctx.robot.joint_names)
-    try:
-        # with walking patterns the search needs room to walk (the stepping footprint, the sway,
-        # the walking motions): where it finds no plan in its share of the time, that says
-        # nothing of the base paths, which are searched for in the rest, as with --walking none
-        share = deadline if walking != PATTERN else started + PATTERN_SHARE * time_limit_s
-        result = search(ctx, cost, deadline=share)
-        if walking == PATTERN and result.status != "solved" and time.perf_counter() < deadline:
-            log.warning("no plan leaves the robot room to walk on footsteps (%s); searching for base paths",
-                        result.reason)
-            ctx.close()
-            ctx = context(scene, NONE)
-            result = search(ctx, cost, deadline=deadline)
-        elapsed = time.perf_counter() - started
+    # with walking patterns the search needs room to walk (the stepping footprint, the sway,
+    # the walking motions): where it finds no plan in its share of the time, that says
+    # nothing of the base paths, which are searched for in the rest, as with --walking none
+    share = deadline if walking != PATTERN else started + PATTERN_SHARE * time_limit_s
+    result = search(ctx, cost, deadline=share)
+    if walking == PATTERN and result.status != "solved" and time.perf_counter() < deadline:
+        log.warning("no plan leaves the robot room to walk on footsteps (%s); searching for base paths",
+                    result.reason)
+        ctx = context(scene, NONE)
+        result = search(ctx, cost, deadline=deadline)
+    elapsed = time.perf_counter() - started
 
-        def counts() -> dict:
-            return {"sampler_calls": ctx.stats.calls(),
-                    "sampler_successes": {n: c.successes for n, c in ctx.stats.counters.items()}}
+    def counts() -> dict:
+        return {"sampler_calls": ctx.stats.calls(),
+                "sampler_successes": {n: c.successes for n, c in ctx.stats.counters.items()}}
 
-        def unsolved(status: str, reason: str, seconds: float) -> Plan:
-            return Plan(status=status, reason=reason, metrics=Metrics(planning_time_s=seconds, **counts()), **common)
+    def unsolved(status: str, reason: str, seconds: float) -> Plan:
+        return Plan(status=status, reason=reason, metrics=Metrics(planning_time_s=seconds, **counts()), **common)
 
-        if result.status != "solved":
-            return unsolved(result.status, result.reason, elapsed)
-        r = result.refinement
-        totals = {"walk-distance": r.walk_distance, "workload": r.workload, "displacements": len(r.displaced)}
+    if result.status != "solved":
+        return unsolved(result.status, result.reason, elapsed)
+    r = result.refinement
+    totals = {"walk-distance": r.walk_distance, "workload": r.workload, "displacements": len(r.displaced)}
 
-        def make(walked=None) -> Plan:
-            """The solved plan: base paths only, or with the walking patterns of ``walked``."""
-            if walked is None:
-                steps, summary, extra, seconds = r.steps, None, {}, elapsed
-            else:
-                steps, summary, seconds = walked.steps, walked.summary, time.perf_counter() - started
-                extra = {"footsteps": walked.footsteps, "execution_time_s": walked.execution_time_s}
-            values = {**totals, "execution-time": extra.get("execution_time_s", 0.0)}
-            return Plan(status="solved", displaced=r.displaced, steps=steps, walking=summary,
-                        metrics=Metrics(cost=cost_criterion(cost).plan_cost(values), walk_distance=r.walk_distance,
-                                        workload=r.workload, planning_time_s=seconds, **counts(), **extra),
-                        **common)
+    def make(walked=None) -> Plan:
+        """The solved plan: base paths only, or with the walking patterns of ``walked``."""
+        if walked is None:
+            steps, summary, extra, seconds = r.steps, None, {}, elapsed
+        else:
+            steps, summary, seconds = walked.steps, walked.summary, time.perf_counter() - started
+            extra = {"footsteps": walked.footsteps, "execution_time_s": walked.execution_time_s}
+        values = {**totals, "execution-time": extra.get("execution_time_s", 0.0)}
+        return Plan(status="solved", displaced=r.displaced, steps=steps, walking=summary,
+                    metrics=Metrics(cost=cost_criterion(cost).plan_cost(values), walk_distance=r.walk_distance,
+                                    workload=r.workload, planning_time_s=seconds, **counts(), **extra),
+                    **common)
 
-        base = None if cost == "time" else make()
-        plan, why_not = base, None
-        if walking == PATTERN:
-            from envmanip_tamp.strategies.walking_patterns import add_walking_patterns  # the walking library
+    base = None if cost == "time" else make()
+    plan, why_not = base, None
+    if walking == PATTERN:
+        from envmanip_tamp.strategies.walking_patterns import add_walking_patterns  # the walking library
 
-            walked = add_walking_patterns(ctx, r.steps, deadline)
-            if walked.ok:
-                plan = make(walked.value)
-            elif walked.failure is Failure.BUDGET:
-                return unsolved("timeout", f"the time limit ran out making the walking patterns: {walked.detail}",
-                                time.perf_counter() - started)
-            else:
-                why_not = walked.detail
-        violation = None
-        if plan is not None and plan.walking is not None:
-            violation = validate_plan(plan, scene, robot=ctx.robot)
-            if violation is not None and violation.check in WALKING_CHECKS:
-                why_not, plan, violation = f"its walking patterns fail validation: {violation}", base, None
-        if plan is None:
-            return unsolved("failed", f"--cost time needs walking patterns, and the plan found has none: {why_not}",
+        walked = add_walking_patterns(ctx, r.steps, deadline)
+        if walked.ok:
+            plan = make(walked.value)
+        elif walked.failure is Failure.BUDGET:
+            return unsolved("timeout", f"the time limit ran out making the walking patterns: {walked.detail}",
                             time.perf_counter() - started)
-        if why_not is not None:  # the plan stands on its base paths; its walks have no walking motion
-            log.warning("no walking patterns, the plan has base paths only: %s", why_not)
-        if plan.walking is None:
-            # the final gate: a refinement the strategy had validated (the same object) passed it
-            validated = any(p is result.refinement for p in passed)
-            violation = None if validated else validate_plan(plan, scene, robot=ctx.robot)
-    finally:
-        ctx.close()
+        else:
+            why_not = walked.detail
+    violation = None
+    if plan is not None and plan.walking is not None:
+        try:  # by the run's deadline: the base paths (validated by the search) need no more
+            violation = validate_plan(plan, scene, robot=ctx.robot, deadline=deadline)
+        except ValidationTimeout:
+            why_not, plan = "the time limit ran out validating its walking patterns", base
+            if plan is None:
+                return unsolved("timeout", f"{TIME_LIMIT} validating the walking patterns",
+                                time.perf_counter() - started)
+        if violation is not None and violation.check in WALKING_CHECKS:
+            why_not, plan, violation = f"its walking patterns fail validation: {violation}", base, None
+    if plan is None:
+        return unsolved("failed", f"--cost time needs walking patterns, and the plan found has none: {why_not}",
+                        time.perf_counter() - started)
+    if why_not is not None:  # the plan stands on its base paths; its walks have no walking motion
+        log.warning("no walking patterns, the plan has base paths only: %s", why_not)
+    if plan.walking is None:
+        # the final gate: a refinement the strategy had validated (the same object) passed it
+        validated = any(p is result.refinement for p in passed)
+        violation = None if validated else validate_plan(plan, scene, robot=ctx.robot)
     if violation is not None:
         raise InvalidPlanError(f"the {strategy} strategy made a plan that fails validation: {violation}")
+    # the planning time of a solved plan counts its validation (with walking patterns, seconds)
+    plan = replace(plan, metrics=replace(plan.metrics, planning_time_s=time.perf_counter() - started))
     return _with_walk_efficiency(plan, scene, deadline + WALK_BOUND_GRACE * time_limit_s + 0.2)
 
 

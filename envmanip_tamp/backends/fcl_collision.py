@@ -195,6 +195,7 @@ class FclCollisionWorld:
             joints.append(frame.parentJoint)
             locals_.append(frame.placement.homogeneous @ _homogeneous(part.rotation(), np.asarray(part.xyz)))
         self._link_parts = parts
+        self._part_joints = joints
         self._joints = sorted(set(joints))
         self._part_rows = np.array([self._joints.index(j) for j in joints], dtype=int)
         local = np.array(locals_)
@@ -211,6 +212,11 @@ class FclCollisionWorld:
             self._part_links[id(geometry)] = part.link
             self._robot_parts.append(fcl.CollisionObject(geometry))
         self._robot_parts_exact = [fcl.CollisionObject(_link_geometry(part)) for part in parts]
+        # self collision: each of two links penetrating by more than ``tolerance`` in all is
+        # shrunk by half of it; the pairs tested are made at the first query (`_self_rows`)
+        self._robot_parts_half = [fcl.CollisionObject(_link_geometry(part, self.tolerance / 2.0))
+                                  for part in parts]
+        self._self_pairs: tuple[np.ndarray, np.ndarray] | None = None
         self._robot_manager = fcl.DynamicAABBTreeCollisionManager()
         self._robot_manager.registerObjects(self._robot_parts)
         self._robot_manager.setup()
@@ -428,15 +434,17 @@ class FclCollisionWorld:
         return self._link_collisions(*self._part_transforms(q), ignore)
 
     def _link_collisions(self, rotation: np.ndarray, translation: np.ndarray,
-                         ignore: Collection[str]) -> list[tuple[str, str]]:
+                         ignore: Collection[str], corners: np.ndarray | None = None) -> list[tuple[str, str]]:
         """`robot_link_collisions` with the robot's primitives at world ``rotation`` (N, 3, 3)
-        and ``translation`` (N, 3)."""
+        and ``translation`` (N, 3) (``corners``: their `_part_corners`, if made already)."""
         pairs: set[tuple[str, str]] = set()
         if FLOOR not in ignore:
             low = np.flatnonzero(self._lowest_z(rotation, translation) < -FLOOR_PENETRATION)
             pairs.update((self._link_parts[i].link, FLOOR) for i in low)
         # one box around every link first: a robot clear of the scene (most postures) costs one query
-        corners = self._part_corners(rotation, translation).reshape(-1, 3)
+        if corners is None:
+            corners = self._part_corners(rotation, translation)
+        corners = corners.reshape(-1, 3)
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         box = fcl.CollisionObject(fcl.Box(*np.maximum(hi - lo, _MIN_SIZE)), fcl.Transform((lo + hi) / 2.0))
         if not self._hits(self._solid_manager, box, ignore, first=True):
@@ -457,6 +465,94 @@ class FclCollisionWorld:
             return False
 
         self._solid_manager.collide(self._robot_manager, None, callback)
+        return sorted(pairs)
+
+    def self_collision_pairs(self) -> list[tuple[str, str]]:
+        """The link pairs `robot_self_collisions` tests, sorted: links with collision geometry
+        moved by different joints, not adjacent (a link and the nearest link with geometry up
+        its chain; links without geometry are skipped over, so two links joined through them,
+        a hip's three joints, are adjacent), and not within ``tolerance`` of each other in the
+        nominal posture (a pair touching there by design, never tested)."""
+        a, b = self._self_rows()
+        return sorted({tuple(sorted((self._link_parts[i].link, self._link_parts[j].link)))
+                       for i, j in zip(a, b, strict=True)})
+
+    def _self_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The primitive pairs (rows of the robot's parts) of `self_collision_pairs`."""
+        if self._self_pairs is not None:
+            return self._self_pairs
+        robot = self._require_robot()
+        model, parts = robot.model, self._link_parts
+        solid = set(self._part_joints)
+
+        def solid_parent(joint: int) -> int | None:
+            parent = model.parents[joint]
+            while parent > 0 and parent not in solid:
+                parent = model.parents[parent]
+            return parent if parent in solid else None
+
+        adjacent = {frozenset((j, solid_parent(j))) for j in solid if solid_parent(j) is not None}
+        rotation, translation = self._part_transforms(robot.nominal_configuration((0.0, 0.0, 0.0)))
+        for obj, r, t in zip(self._robot_parts_exact, rotation, translation, strict=True):
+            obj.setTransform(fcl.Transform(r, t))
+        candidates: dict[tuple[str, str], list[tuple[int, int]]] = {}
+        apart: dict[tuple[str, str], bool] = {}
+        for i in range(len(parts)):
+            for j in range(i + 1, len(parts)):
+                ji, jj = self._part_joints[i], self._part_joints[j]
+                if ji == jj or frozenset((ji, jj)) in adjacent or parts[i].link == parts[j].link:
+                    continue
+                key = tuple(sorted((parts[i].link, parts[j].link)))
+                candidates.setdefault(key, []).append((i, j))
+                d = fcl.distance(self._robot_parts_exact[i], self._robot_parts_exact[j],
+                                 self._distance_request, fcl.DistanceResult())
+                apart[key] = apart.get(key, True) and d >= self.tolerance
+        rows = [pair for key, pairs in sorted(candidates.items()) if apart[key] for pair in pairs]
+        self._self_pairs = (np.array([i for i, _ in rows], dtype=int), np.array([j for _, j in rows], dtype=int))
+        return self._self_pairs
+
+    def robot_self_collisions(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """Sorted link pairs of `self_collision_pairs` penetrating by more than ``tolerance``
+        at configuration ``q`` (pinocchio layout)."""
+        rotation, translation = self._part_transforms(q)
+        return self._self_collisions(rotation, translation, self._part_corners(rotation, translation))
+
+    def robot_contacts(self, q: np.ndarray, *, ignore: Collection[str] = ()
+                       ) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
+        """`robot_link_collisions` and `robot_self_collisions` at configuration ``q``, with one
+        forward kinematics (a whole-body motion's every sample)."""
+        rotation, translation = self._part_transforms(q)
+        corners = self._part_corners(rotation, translation)
+        return (self._link_collisions(rotation, translation, ignore, corners),
+                self._self_collisions(rotation, translation, corners))
+
+    def posture_collisions(self, q: np.ndarray, *, ignore: Collection[str] = ()) -> list[str]:
+        """What the robot at configuration ``q`` collides with: the sorted names of scene
+        objects (as `robot_collisions`), else its self-collision pairs as ``link/link``; [] if
+        nothing (a whole-body posture's one test, with one forward kinematics)."""
+        hits, pairs = self.robot_contacts(q, ignore=ignore)
+        return sorted({name for _, name in hits}) or [f"{a}/{b}" for a, b in pairs]
+
+    def _self_collisions(self, rotation: np.ndarray, translation: np.ndarray,
+                         corners: np.ndarray) -> list[tuple[str, str]]:
+        a, b = self._self_rows()
+        lo, hi = corners.min(axis=1), corners.max(axis=1)
+        near = np.flatnonzero(np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1))
+        if not len(near):
+            return []
+        objects, request, pairs = self._robot_parts_half, self._collide_request, set()
+        placed: set[int] = set()
+        for k in near:
+            i, j = int(a[k]), int(b[k])
+            link_i, link_j = self._link_parts[i].link, self._link_parts[j].link
+            if (link_i, link_j) in pairs:
+                continue
+            for n in (i, j):
+                if n not in placed:
+                    objects[n].setTransform(fcl.Transform(rotation[n], translation[n]))
+                    placed.add(n)
+            if fcl.collide(objects[i], objects[j], request, fcl.CollisionResult()):
+                pairs.add((link_i, link_j) if link_i < link_j else (link_j, link_i))
         return sorted(pairs)
 
     def moved_posture(self, q: np.ndarray, source: Pose2D) -> MovedPosture:

@@ -17,7 +17,10 @@ Two collision layers share the client:
 Queries use ``getClosestPoints`` on the pairs a broadphase (``getOverlappingObjects``) proposes,
 so static pairs (mass 0) are not skipped as ``performCollisionDetection`` would. A pair is in
 collision when it penetrates by more than ``tolerance`` (m); robot links may sink up to
-`FLOOR_PENETRATION` into the floor, so feet standing on it are not a collision.
+`FLOOR_PENETRATION` into the floor, so feet standing on it are not a collision. Every query
+asks for the points within `QUERY_DISTANCE` and keeps the deep ones: asked for distance 0,
+``getClosestPoints`` returns nothing for many penetrating pairs of one body's links (legs
+crossed 6 cm deep went unreported).
 """
 
 from __future__ import annotations
@@ -39,6 +42,8 @@ from envmanip_tamp.world.shapes import Box, Cylinder, Pose2D, Primitive, Shape
 
 TOLERANCE = 1e-3
 """Default penetration (m) a pair may have without being a collision."""
+QUERY_DISTANCE = 0.01
+"""How near (m) the points every ``getClosestPoints`` query asks for are (see the module docstring)."""
 FLOOR_PENETRATION = 0.005
 """How far (m) a robot link may sink into the floor without being a collision."""
 PRISM_HEIGHT = 1.0
@@ -373,7 +378,7 @@ class PyBulletWorld:
                 continue
             limit = -FLOOR_PENETRATION if body == self._floor else -self.tolerance
             deepest: dict[int, float] = {}
-            for point in c.getClosestPoints(self._robot, body, 0.0):
+            for point in c.getClosestPoints(self._robot, body, QUERY_DISTANCE):
                 if point[8] < limit:
                     deepest[point[3]] = min(point[8], deepest.get(point[3], 0.0))
             contacts += [Contact(ROBOT, name, self._link_names[link], None, d)
@@ -391,7 +396,7 @@ class PyBulletWorld:
         contacts = []
         for k in np.flatnonzero(overlap):
             a, b = self._self_pairs[k]
-            points = c.getClosestPoints(self._robot, self._robot, 0.0, linkIndexA=a, linkIndexB=b)
+            points = c.getClosestPoints(self._robot, self._robot, QUERY_DISTANCE, linkIndexA=a, linkIndexB=b)
             depth = min((p[8] for p in points), default=0.0)
             if depth < -self.tolerance:
                 contacts.append(Contact(ROBOT, ROBOT, self._link_names[a], self._link_names[b], depth))
@@ -410,7 +415,7 @@ class PyBulletWorld:
             if other_name is None or other in (body, self._floor) or other_name in ignore:
                 continue
             depth: dict[int, float] = {}
-            for point in c.getClosestPoints(body, other, 0.0):
+            for point in c.getClosestPoints(body, other, QUERY_DISTANCE):
                 if point[8] < -self.tolerance:
                     depth[point[4]] = min(point[8], depth.get(point[4], 0.0))
             link = (lambda i: self._link_names[i]) if other == self._robot else (lambda i: None)
@@ -427,7 +432,7 @@ class PyBulletWorld:
             name = self._prism_names.get(body)
             if name is None or body == query or name in skip or name in hits:
                 continue
-            if any(p[8] < -self.tolerance for p in c.getClosestPoints(query, body, 0.0)):
+            if any(p[8] < -self.tolerance for p in c.getClosestPoints(query, body, QUERY_DISTANCE)):
                 hits.add(name)
                 if first:
                     break

@@ -10,7 +10,6 @@ import numpy as np
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
-from envmanip_tamp.backends.pybullet_world import PyBulletWorld
 from envmanip_tamp.samplers.base import SamplerStats
 from envmanip_tamp.samplers.reach_map import ReachableArea
 from envmanip_tamp.samplers.reachable_area import load_or_build
@@ -28,9 +27,8 @@ class PlanningContext:
     Attributes:
         scene: the validated scene.
         robot: the pinocchio model of the scene's robot.
-        collision: the FCL world (footprints on the floor and 3-D robot queries).
-        bullet_world: the PyBullet world (self-collision of whole-body postures), made on
-            first use (`bullet`): a run that never checks a posture never builds it.
+        collision: the FCL world (footprints on the floor and 3-D robot queries, self
+            collision among them).
         walking: the walking-path view of ``collision`` and its cache.
         area: the robot's reachable area.
         rng: the run's random generator; stats: the run's sampler statistics.
@@ -47,7 +45,6 @@ class PlanningContext:
     scene: Scene
     robot: PinocchioRobot
     collision: FclCollisionWorld
-    bullet_world: PyBulletWorld | None
     walking: FclWalkingWorld
     cache: WalkingCache
     area: ReachableArea
@@ -72,30 +69,18 @@ class PlanningContext:
         robot = PinocchioRobot(scene.robot)
         collision = FclCollisionWorld(scene, robot)
         check_plan = None if validator is None else (lambda refinement: validator(refinement, robot))
-        return cls(scene, robot, collision, None, FclWalkingWorld(collision),
+        return cls(scene, robot, collision, FclWalkingWorld(collision),
                    WalkingCache(), area or load_or_build(robot, progress=progress),
                    np.random.default_rng(seed), domain=domain, check_plan=check_plan, walk_planner=walk_planner,
                    walking_mode=walking_mode)
 
-    @property
-    def bullet(self) -> PyBulletWorld:
-        """The PyBullet world, made on first use."""
-        if self.bullet_world is None:
-            self.bullet_world = PyBulletWorld(self.scene)
-        return self.bullet_world
-
-    def close(self) -> None:
-        if self.bullet_world is not None:
-            self.bullet_world.close()
-
     def self_collisions(self, q: np.ndarray) -> list[str]:
-        """Pairs of robot links in collision with each other at configuration ``q``."""
-        self.bullet.set_robot_base_transform(q[:3], q[3:7])
-        self.bullet.set_robot_joints(q[7:], self.robot.joint_names)
-        return [f"{c.link_a}/{c.link_b}" for c in self.bullet.self_collisions()]
+        """Pairs of robot links in collision with each other at configuration ``q`` (FCL,
+        `FclCollisionWorld.robot_self_collisions`), as ``link/link``."""
+        return [f"{a}/{b}" for a, b in self.collision.robot_self_collisions(q)]
 
     def posture_collisions(self, q: np.ndarray, handled: str | None = None) -> list[str]:
         """What a whole-body configuration collides with: scene objects (the handled object
-        excepted: the hands touch it) and the robot itself."""
-        ignore = (handled,) if handled else ()
-        return self.collision.robot_collisions(q, ignore=ignore) or self.self_collisions(q)
+        excepted: the hands touch it), else the robot itself (``link/link``;
+        `FclCollisionWorld.posture_collisions`)."""
+        return self.collision.posture_collisions(q, ignore=(handled,) if handled else ())

@@ -146,11 +146,8 @@ def add_walking_patterns(ctx: PlanningContext, steps: Sequence[Step],
     """``steps`` (a solved plan's, in order) with the walking pattern and the whole-body
     walking motion of each walk and displace step (see the module docstring); a failure
     names the step and why, or the time limit."""
-    from envmanip_tamp.walking.motion import bullet_self_collision
-
     params = _params(ctx)
     firsts, lasts = _boundary_postures(steps, ctx.robot.nominal_configuration()[7:])
-    self_collides = bullet_self_collision(ctx.bullet, ctx.robot.joint_names)
     out: list[Step] = []
     footsteps = 0
     walking_time = execution = 0.0
@@ -168,7 +165,7 @@ def add_walking_patterns(ctx: PlanningContext, steps: Sequence[Step],
             if known is not None and np.allclose(known.trajectory[0], firsts[i], atol=1e-9):
                 walked = Outcome.success(replace(step, trajectory=known.trajectory, walking=known.walking))
             else:
-                walked = _walk_step(ctx, params, step, firsts[i], lasts[i], self_collides)
+                walked = _walk_step(ctx, params, step, firsts[i], lasts[i])
             if not walked.ok:
                 return Outcome.fail(walked.failure, f"step {i} ({step.action}): {walked.detail}")
             out.append(walked.value)
@@ -194,10 +191,7 @@ def carry_walkable(ctx: PlanningContext, name: str, source: Pose2D, held: np.nda
     path = tuple(p.as_tuple() for p in robot_path)
     step = DisplaceStep("(displace)", name, source.as_tuple(), object_path[-1].as_tuple(), path,
                         tuple(p.as_tuple() for p in object_path), (tuple(joints),))
-    from envmanip_tamp.walking.motion import bullet_self_collision
-
-    walked = _walk_step(ctx, _params(ctx), step, joints, joints,
-                        bullet_self_collision(ctx.bullet, ctx.robot.joint_names))
+    walked = _walk_step(ctx, _params(ctx), step, joints, joints)
     if not walked.ok:
         log.debug("carrying %s: %s", name, walked.detail)
         return False
@@ -206,7 +200,7 @@ def carry_walkable(ctx: PlanningContext, name: str, source: Pose2D, held: np.nda
 
 
 def _walk_step(ctx: PlanningContext, params: WalkingParameters, step: WalkStep | DisplaceStep,
-               first: np.ndarray, last: np.ndarray, self_collides) -> Outcome[WalkStep | DisplaceStep]:
+               first: np.ndarray, last: np.ndarray) -> Outcome[WalkStep | DisplaceStep]:
     """``step`` with its walking fields and trajectory, from joint vector ``first`` into
     ``last``: its footsteps, then each variant (`WALK_VARIANTS`, `CARRY_VARIANTS`) in turn
     until one's pattern keeps the ZMP margin and its whole-body motion passes its checks."""
@@ -230,12 +224,12 @@ def _walk_step(ctx: PlanningContext, params: WalkingParameters, step: WalkStep |
     handled = (step.object,) if carried is not None else ()
 
     def collides(q: np.ndarray) -> bool:
-        hits = ctx.collision.robot_link_collisions(q, ignore=handled)
+        hits, pairs = ctx.collision.robot_contacts(q, ignore=handled)  # one forward kinematics
         if hits:
             log.debug("walking motion: %s", ", ".join(f"{link} touches {name}" for link, name in hits))
             return True
-        if self_collides(q):
-            log.debug("walking motion: the robot collides with itself")
+        if pairs:
+            log.debug("walking motion: the robot collides with itself (%s)", ", ".join(f"{a}-{b}" for a, b in pairs))
             return True
         return False
 

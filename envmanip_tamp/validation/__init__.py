@@ -49,7 +49,7 @@ What is checked, per step, in this order (the ``check`` names of a violation in 
   both soles where the nominal posture puts them (``FOOT_TOLERANCE``) [``feet``] and the
   centre of mass at least ``MIN_MARGIN`` inside their support polygon [``balance``]; free of
   collision with the environment (FCL, the handled object left out) [``collision``] and
-  of self collision (PyBullet) [``self_collision``]; then no joint moves more than
+  of self collision (FCL, the link pairs PyBullet's test makes) [``self_collision``]; then no joint moves more than
   ``MAX_JOINT_STEP`` (0.1 rad, the planner's motion resolution, + ``JOINT_STEP_TOLERANCE``)
   between consecutive vectors [``joint_continuity``].
 - walking patterns (walk and displace steps with walking fields, `docs/contract.md` section
@@ -89,6 +89,7 @@ from envmanip_tamp.validation.base import (
     MIN_MARGIN,
     START_TOLERANCE,
     START_YAW_TOLERANCE,
+    ValidationTimeout,
     Violation,
 )
 from envmanip_tamp.validation.continuity import JOINT_JUMP_TOLERANCE, JOINT_STEP_TOLERANCE, MAX_JOINT_STEP
@@ -98,5 +99,5 @@ __all__ = [
     "CHECKS", "CHECK_STEP", "FOOT_TOLERANCE", "GRASP_TOLERANCE", "HELD_TOLERANCE",
     "HELD_YAW_TOLERANCE", "JOINT_JUMP_TOLERANCE", "JOINT_STEP_TOLERANCE", "LIMIT_TOLERANCE",
     "MAX_JOINT_STEP", "MIN_MARGIN", "START_TOLERANCE",
-    "START_YAW_TOLERANCE", "Violation", "validate_plan",
+    "START_YAW_TOLERANCE", "ValidationTimeout", "Violation", "validate_plan",
 ]

@@ -9,13 +9,13 @@ sole lands on its stance pose, then the left sole is checked (``feet``).
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 
 import numpy as np
 
 from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot, polygon_margin
-from envmanip_tamp.backends.pybullet_world import PyBulletWorld
 from envmanip_tamp.plan.model import DisplaceStep, GraspStep, ReleaseStep
 from envmanip_tamp.samplers.whole_body_ik import grasp_targets
 from envmanip_tamp.samplers.whole_body_motion import PostureChecker
@@ -26,6 +26,7 @@ from envmanip_tamp.validation.base import (
     HELD_REACH,
     LIMIT_TOLERANCE,
     MIN_MARGIN,
+    ValidationTimeout,
     Violation,
     as_pose,
     fmt,
@@ -88,17 +89,20 @@ class Stance:
 
 
 class BodyChecks:
-    """The whole-body checks in one scene, with its robot model and FCL world (PyBullet,
-    for self collision, opened at the first use and closed by `close`)."""
+    """The whole-body checks in one scene, with its robot model and FCL world (collisions
+    with the scene and of the robot with itself). ``deadline``: a
+    ``time.perf_counter()`` value (s) past which a check raises `ValidationTimeout`, or None."""
 
-    def __init__(self, scene: Scene, robot: PinocchioRobot, fcl: FclCollisionWorld):
+    def __init__(self, scene: Scene, robot: PinocchioRobot, fcl: FclCollisionWorld,
+                 deadline: float | None = None):
         self.scene, self.robot, self.fcl = scene, robot, fcl
-        self.bullet: PyBulletWorld | None = None
         self.lower, self.upper = robot.joint_limits()
+        self.deadline = deadline
 
-    def close(self) -> None:
-        if self.bullet is not None:
-            self.bullet.close()
+    def in_time(self) -> None:
+        """Raise `ValidationTimeout` once the deadline has passed."""
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            raise ValidationTimeout("the validation did not finish by its deadline")
 
     def trajectory(self, i: int, step: GraspStep | DisplaceStep | ReleaseStep,
                    stance: Sequence[float], handled: str) -> Violation | None:
@@ -143,12 +147,13 @@ class BodyChecks:
     def collisions(self, i: int, k: int, q: np.ndarray, ignore: tuple[str, ...]) -> Violation | None:
         """[``collision``, ``self_collision``] configuration ``q`` (vector ``k`` of step ``i``)
         keeps the robot's links off the scene (``ignore`` left out) and off each other."""
-        hits = self.fcl.robot_collisions(q, ignore=ignore)
-        if hits:
+        self.in_time()
+        links, pairs = self.fcl.robot_contacts(q, ignore=ignore)  # one forward kinematics
+        if links:
+            hits = sorted({name for _, name in links})
             return Violation(i, "collision", f"vector {k}: the robot touches {', '.join(hits)}")
-        pairs = self.self_collisions(q)
         if pairs:
-            return Violation(i, "self_collision", f"vector {k}: {pairs}")
+            return Violation(i, "self_collision", f"vector {k}: {', '.join(f'{a}-{b}' for a, b in pairs[:3])}")
         return None
 
     def held_along(self, i: int, step: DisplaceStep) -> Violation | None:
@@ -170,13 +175,10 @@ class BodyChecks:
         return None
 
     def self_collisions(self, q: np.ndarray) -> str:
-        """The robot's self-collision pairs at configuration ``q`` ('' for none; PyBullet)."""
-        if self.bullet is None:
-            self.bullet = PyBulletWorld(self.scene)
-        self.bullet.set_robot_base_transform(q[:3], q[3:7])
-        self.bullet.set_robot_joints(dict(zip(self.robot.joint_names, (float(v) for v in q[7:]))))
-        contacts = self.bullet.self_collisions()
-        return ", ".join(f"{c.link_a}-{c.link_b}" for c in contacts[:3])
+        """The robot's self-collision pairs at configuration ``q`` ('' for none; FCL,
+        `FclCollisionWorld.robot_self_collisions`: the pairs PyBullet's test would make,
+        penetrating by more than the tolerance)."""
+        return ", ".join(f"{a}-{b}" for a, b in self.fcl.robot_self_collisions(q)[:3])
 
     def grasp_point(self, i: int, step: GraspStep, object_pose: Sequence[float]) -> Violation | None:
         """[``grasp_point``] at the end of the grasp every hand of some grasp of the object

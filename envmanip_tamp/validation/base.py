@@ -14,7 +14,7 @@ from envmanip_tamp.world.shapes import Box
 __all__ = [
     "CHECKS", "CHECK_STEP", "FOOT_TILT", "FOOT_TOLERANCE", "GRASP_TOLERANCE", "HELD_REACH", "HELD_TOLERANCE",
     "HELD_YAW_TOLERANCE", "LIMIT_TOLERANCE", "MIN_MARGIN", "START_TOLERANCE",
-    "START_YAW_TOLERANCE", "Violation", "as_pose", "fmt", "near", "object_radius", "relative_to",
+    "START_YAW_TOLERANCE", "ValidationTimeout", "Violation", "as_pose", "fmt", "near", "object_radius", "relative_to",
 ]
 
 START_TOLERANCE = 0.01
@@ -52,6 +52,11 @@ CHECKS = (
     "carried_object_collision", *WALKING_CHECKS,
 )
 """The names a `Violation.check` takes (see `envmanip_tamp.validation`)."""
+
+
+class ValidationTimeout(Exception):
+    """A validation given a deadline (`envmanip_tamp.validation.validate_plan`) did not finish by
+    it: the plan is neither valid nor invalid (a planner must not report it solved)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -29,19 +29,16 @@ from envmanip_tamp.world.se2 import wrap_angle
 class _Replay:
     """The state of a replay: object poses, the robot's pose, what it holds."""
 
-    def __init__(self, plan: Plan, scene: Scene, robot: PinocchioRobot | None):
+    def __init__(self, plan: Plan, scene: Scene, robot: PinocchioRobot | None, deadline: float | None = None):
         self.plan, self.scene = plan, scene
         self.robot = robot if robot is not None else PinocchioRobot(scene.robot)
         self.fcl = FclCollisionWorld(scene, self.robot)
-        self.body = BodyChecks(scene, self.robot, self.fcl)
+        self.body = BodyChecks(scene, self.robot, self.fcl, deadline=deadline)
         self.poses = {obj.name: obj.pose.as_tuple() for obj in scene.movable}
         self.here: tuple[float, float, float] | None = None
         self.held: str | None = None
         self.carry: Carry | None = None
         self.posture: tuple[int, tuple[float, ...]] | None = None  # step index, last joint vector
-
-    def close(self) -> None:
-        self.body.close()
 
     # --- the plan ------------------------------------------------------------------------
 
@@ -72,6 +69,7 @@ class _Replay:
         return None
 
     def _step(self, i: int, step: Step) -> Violation | None:
+        self.body.in_time()
         path = step.base_path
         if path:
             if self.here is None:
@@ -240,16 +238,15 @@ _REPLAYS = {WalkStep.action: "_walk", GraspStep.action: "_grasp", DisplaceStep.a
 """How the replay checks each step kind (`envmanip_tamp.plan.model.STEP_TYPES`): its method."""
 
 
-def validate_plan(plan: Plan, scene: Scene, *, robot: PinocchioRobot | None = None
-                  ) -> Violation | None:
+def validate_plan(plan: Plan, scene: Scene, *, robot: PinocchioRobot | None = None,
+                  deadline: float | None = None) -> Violation | None:
     """The first violation of the plan's invariants in plan order, or None if it is valid.
 
     plan: the plan to check; scene: the scene it was planned in (objects start where it
-    puts them); robot: the scene's robot model (built from ``scene.robot`` if None). See
-    `envmanip_tamp.validation` for the checks and their order.
+    puts them); robot: the scene's robot model (built from ``scene.robot`` if None);
+    deadline: a ``time.perf_counter()`` value (s) by which to finish, checked before every
+    step and every posture, else `ValidationTimeout` is raised (a plan of long walking
+    motions takes seconds); None: no deadline. See `envmanip_tamp.validation` for the checks
+    and their order.
     """
-    replay = _Replay(plan, scene, robot)
-    try:
-        return replay.run()
-    finally:
-        replay.close()
+    return _Replay(plan, scene, robot, deadline).run()

@@ -414,9 +414,21 @@ def _tilt(quaternion: np.ndarray) -> np.ndarray:
     return _yaw_matrix(-yaw) @ rotation
 
 
+def fcl_self_collision(world) -> SelfCollides:
+    """The self-collision test of an :class:`~envmanip_tamp.backends.fcl_collision.FclCollisionWorld`
+    built with the robot (`FclCollisionWorld.robot_self_collisions`), as :func:`walking_motion`
+    takes it: what the planner and the plan validator use."""
+
+    def self_collides(q: np.ndarray) -> bool:
+        return bool(world.robot_self_collisions(q))
+
+    return self_collides
+
+
 def bullet_self_collision(world, joint_names=None) -> SelfCollides:
     """The self-collision test of a :class:`~envmanip_tamp.backends.pybullet_world.PyBulletWorld`
-    (its robot posed at each configuration), as :func:`walking_motion` takes it; ``joint_names``:
+    (its robot posed at each configuration), as :func:`walking_motion` takes it (a second
+    engine's opinion, for cross-checks; the planner uses `fcl_self_collision`); ``joint_names``:
     the order of the configurations' joints (pinocchio's, ``PinocchioRobot.joint_names``;
     default the world's own)."""
 

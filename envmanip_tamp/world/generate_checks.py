@@ -264,7 +264,6 @@ def grasp_checks(scene: Scene, generated: GeneratedScene) -> list[Check]:
     on its approach side (and a carry from it that frees the doorway)."""
     from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
     from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
-    from envmanip_tamp.backends.pybullet_world import PyBulletWorld
     from envmanip_tamp.samplers.reachable_area import load_or_build
     from envmanip_tamp.samplers.standing_location import search_standing_location
 
@@ -272,34 +271,28 @@ def grasp_checks(scene: Scene, generated: GeneratedScene) -> list[Check]:
     area = load_or_build(robot)
     collision = FclCollisionWorld(scene, robot)
     out = []
-    with PyBulletWorld(scene) as bullet:
-        def self_collides(q: np.ndarray) -> list[str]:
-            bullet.set_robot_base_transform(q[:3], q[3:7])
-            bullet.set_robot_joints(q[7:], robot.joint_names)
-            return [f"{c.link_a}/{c.link_b}" for c in bullet.self_collisions()]
+    for name, door in sorted(generated.blockers.items()):
+        obj = scene.movable_named(name)
+        room = generated.approach[name]
+        into = door.into(door.other(room))
+        cx, cy = door.centre
 
-        for name, door in sorted(generated.blockers.items()):
-            obj = scene.movable_named(name)
-            room = generated.approach[name]
-            into = door.into(door.other(room))
-            cx, cy = door.centre
+        def free(p: Pose2D, into=into, cx=cx, cy=cy) -> bool:
+            before = (p.x - cx) * math.cos(into) + (p.y - cy) * math.sin(into) < 0.0
+            return before and not collision.footprint_collides(p)
 
-            def free(p: Pose2D, into=into, cx=cx, cy=cy) -> bool:
-                before = (p.x - cx) * math.cos(into) + (p.y - cy) * math.sin(into) < 0.0
-                return before and not collision.footprint_collides(p)
+        def collides(q: np.ndarray, name=name) -> list[str]:  # the planner's posture test
+            return collision.posture_collisions(q, ignore=(name,))
 
-            def collides(q: np.ndarray, name=name) -> list[str]:
-                return collision.robot_collisions(q, ignore=(name,)) or self_collides(q)
-
-            found = search_standing_location(robot, area, obj.type.grasps, obj.pose, footprint_free=free,
-                                             collides=collides, rng=np.random.default_rng(0), budget=GRASP_BUDGET,
-                                             preferred_heading=into)
-            detail = (f"from room {room}: a stance with a balanced, collision-free grasp posture (IK)"
-                      if found.ok else f"from room {room}: {found}")
-            out.append(Check(f"{name} can be grasped", found.ok, detail))
-            if generated.push_checks:
-                out.append(_push_check(scene, collision, name, door, found.value.pose) if found.ok else
-                           Check(f"{name} can be pushed clear of {door.name}", False, "no stance to push it from"))
+        found = search_standing_location(robot, area, obj.type.grasps, obj.pose, footprint_free=free,
+                                         collides=collides, rng=np.random.default_rng(0), budget=GRASP_BUDGET,
+                                         preferred_heading=into)
+        detail = (f"from room {room}: a stance with a balanced, collision-free grasp posture (IK)"
+                  if found.ok else f"from room {room}: {found}")
+        out.append(Check(f"{name} can be grasped", found.ok, detail))
+        if generated.push_checks:
+            out.append(_push_check(scene, collision, name, door, found.value.pose) if found.ok else
+                       Check(f"{name} can be pushed clear of {door.name}", False, "no stance to push it from"))
     return out
 
 

@@ -24,6 +24,8 @@ from envmanip_tamp.world.shapes import Pose2D
 NEAR = 0.01
 """Pairs closer than this to contact (m) are not compared."""
 SEED = 20040928
+SELF_NEAR = 0.001
+"""Self-collision pairs within this (m) of the tolerance, as PyBullet measures them, are not compared."""
 
 
 @dataclass
@@ -177,3 +179,39 @@ def test_robot_collisions_agree_in_3d(worlds, clutter_scene, pin_robot):
             tally.add((base, joints), distances, answers)
     assert tally.disagreements == []
     assert tally.checked > 3500 and tally.colliding > 150 and tally.excluded > 30, tally
+
+
+def test_self_collisions_agree_and_both_find_deep_crossings(worlds, clutter_scene, pin_robot):
+    """FCL's self-collision test (the planner's and the validator's) tests the pairs PyBullet's
+    does and answers as PyBullet measures them: every pair deeper or shallower than the
+    tolerance by more than `SELF_NEAR` (PyBullet's signed distance, asked within 5 cm) gets the
+    same answer. Deep crossings count: asked for distance 0, PyBullet used to miss them."""
+    fcl_world, bullet = worlds
+    assert fcl_world.self_collision_pairs() == sorted(
+        tuple(sorted((bullet._link_names[a], bullet._link_names[b]))) for a, b in bullet._self_pairs)
+    index = {name: link for link, name in bullet._link_names.items()}
+    rng = np.random.default_rng(SEED + 3)
+    checked = deep = excluded = 0
+    disagreements = []
+    with bullet.saved():
+        for _ in range(300):
+            base, joints = random_configuration(rng, clutter_scene, pin_robot)
+            q = pin_robot.configuration(base.as_tuple(), joints)
+            bullet.set_robot_base(base)
+            bullet.set_robot_joints(joints)
+            found = set(fcl_world.robot_self_collisions(q))
+            reported = {tuple(sorted((c.link_a, c.link_b))) for c in bullet.self_collisions()}
+            for pair in fcl_world.self_collision_pairs():
+                points = bullet._client.getClosestPoints(bullet._robot, bullet._robot, 0.05,
+                                                         linkIndexA=index[pair[0]], linkIndexB=index[pair[1]])
+                depth = min((p[8] for p in points), default=0.05)
+                if abs(depth + bullet.tolerance) < SELF_NEAR:
+                    excluded += 1
+                    continue
+                checked += 1
+                deep += depth < -0.02
+                expected = depth < -bullet.tolerance
+                if (pair in found) != expected or (pair in reported) != expected:
+                    disagreements.append((pair, depth, pair in found, pair in reported))
+    assert disagreements == []
+    assert checked > 30000 and deep > 100 and excluded < checked / 100, (checked, deep, excluded)

@@ -16,4 +16,4 @@ def doorway():
     inputs = load_inputs(DOMAIN, SCENES / "doorway_chair.yaml")
     ctx = PlanningContext.build(inputs.scene, seed=0, domain=inputs.domain)
     yield ctx
-    ctx.close()
+

@@ -32,7 +32,7 @@ def lab():
     inputs = load_inputs(DOMAIN, SCENES / "paper_lab.yaml")
     ctx = PlanningContext.build(inputs.scene, seed=0, domain=inputs.domain)
     yield ctx
-    ctx.close()
+
 
 
 def leaning(ctx: PlanningContext) -> np.ndarray:

@@ -48,7 +48,7 @@ def lab():
 def lab_context(lab):
     ctx = PlanningContext.build(lab.scene, seed=0)
     yield ctx
-    ctx.close()
+
 
 
 def test_a_deadline_already_past_times_out_at_once_with_no_sampler_work(lab_context):

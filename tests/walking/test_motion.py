@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
 from envmanip_tamp.backends.ik_tasks import BaseOrientationTask, base_orientation_rows
 from envmanip_tamp.backends.pinocchio_robot import PinocchioRobot
 from envmanip_tamp.backends.pybullet_world import PyBulletWorld
@@ -21,6 +22,7 @@ from envmanip_tamp.walking.motion import (
     MotionFailure,
     WalkingMotion,
     bullet_self_collision,
+    fcl_self_collision,
     sole_targets,
     swing_profile,
     walking_motion,
@@ -67,12 +69,20 @@ def motion(robot, short_walk, params) -> WalkingMotion:
 
 
 @pytest.fixture(scope="module")
-def bullet(tmp_path_factory):
+def floor_scene(tmp_path_factory):
     path = tmp_path_factory.mktemp("floor") / "floor.yaml"
     path.write_text(FLOOR_SCENE)
-    scene = load_scene(path, movable_types=BUILTIN_TYPES, geometry_roots=(GEOMETRY.resolve(),))
-    with PyBulletWorld(scene) as world:
-        yield world
+    return load_scene(path, movable_types=BUILTIN_TYPES, geometry_roots=(GEOMETRY.resolve(),))
+
+
+@pytest.fixture(scope="module", params=["fcl", "pybullet"])
+def self_collides(request, floor_scene, robot):
+    """The self-collision test of a walking motion: FCL's (the planner's) and PyBullet's."""
+    if request.param == "fcl":
+        yield fcl_self_collision(FclCollisionWorld(floor_scene, robot))
+    else:
+        with PyBulletWorld(floor_scene) as world:
+            yield bullet_self_collision(world)
 
 
 # --- the swing trajectory ---------------------------------------------------------------------
@@ -185,19 +195,27 @@ def test_motion_is_deterministic(motion, robot, short_walk, params):
     assert np.array_equal(again.q, motion.q) and np.array_equal(again.base, motion.base)
 
 
-def test_short_walk_is_self_collision_free(robot, short_walk, params, bullet):
-    checked = walking_motion(robot, *short_walk, params, self_collides=bullet_self_collision(bullet))
+def test_short_walk_is_self_collision_free(robot, short_walk, params, self_collides):
+    checked = walking_motion(robot, *short_walk, params, self_collides=self_collides)
     assert isinstance(checked, WalkingMotion), checked
 
 
-def test_knees_colliding_in_a_sharp_turn_are_reported(robot, params, bullet):
-    """With the 0.4 rad turn_in of HRP-2-class planners, a turn in place puts the inner foot's
-    knee into the other knee (this model's hips are 0.12 m apart): the motion is a failure, not
-    a path (which is why hrp2.yaml allows 0.1 rad)."""
+@pytest.mark.parametrize("engine", ["fcl", "pybullet"])
+def test_knees_colliding_in_a_sharp_turn_are_reported(robot, params, floor_scene, engine):
+    """With the 0.4 rad turn_in of HRP-2-class planners, a turn in place brings the inner foot's
+    knee onto the other knee (this model's hips are 0.12 m apart): the motion is a failure, not
+    a path (which is why hrp2.yaml allows 0.1 rad). The knee cylinders touch (exactly, FCL
+    with no tolerance; from 0.2 rad) and overlap by under the 1 mm tolerance; PyBullet, whose
+    URDF cylinders are polygonal meshes with a 1 mm margin, measures 2.5 mm."""
     params = dataclasses.replace(params, limits=dataclasses.replace(params.limits, turn_in=0.4))
     plan = plan_footsteps(TURN_IN_PLACE, params, free)
     pattern = walking_pattern(plan.footsteps, plan.start, params)
-    result = walking_motion(robot, plan, pattern, params, self_collides=bullet_self_collision(bullet))
+    if engine == "fcl":
+        result = walking_motion(robot, plan, pattern, params,
+                                self_collides=fcl_self_collision(FclCollisionWorld(floor_scene, robot, tolerance=0.0)))
+    else:
+        with PyBulletWorld(floor_scene) as world:
+            result = walking_motion(robot, plan, pattern, params, self_collides=bullet_self_collision(world))
     assert isinstance(result, MotionFailure) and "collides" in result.reason
 
 

@@ -210,3 +210,41 @@ def test_the_html_replay_of_a_walking_plan_plays_its_trajectory_and_draws_its_fo
     out = tmp_path / "walk.html"
     render_html(scene, out, plan=plan)
     assert out.stat().st_size > 0
+
+
+def test_a_validation_past_its_deadline_says_nothing_of_the_plan(solved):
+    import time
+
+    from envmanip_tamp.validation import ValidationTimeout
+
+    scene, plan = solved
+    with pytest.raises(ValidationTimeout):
+        validate_plan(plan, scene, deadline=time.perf_counter() - 1.0)
+    assert validate_plan(plan, scene, deadline=time.perf_counter() + 600.0) is None
+
+
+def test_walking_patterns_not_validated_in_time_leave_the_plan_on_its_validated_base_paths(monkeypatch, caplog):
+    """The walking plan's validation (seconds for long walks) runs against the run's deadline;
+    when it cannot finish, the plan found is reported on its base paths, which the search
+    validated, never with walking patterns nobody checked."""
+    from envmanip_tamp import validation
+
+    real = validation.validate_plan
+    asked: list[bool] = []
+
+    def out_of_time(plan, scene, *, robot=None, deadline=None):
+        asked.append(plan.walking is not None)
+        if plan.walking is not None:
+            assert deadline is not None  # the walking plan is validated against the deadline
+            raise validation.ValidationTimeout("the validation did not finish by its deadline")
+        return real(plan, scene, robot=robot, deadline=deadline)
+
+    monkeypatch.setattr(validation, "validate_plan", out_of_time)
+    inputs = load_inputs(DOMAIN, SCENE)
+    with caplog.at_level("WARNING", logger="envmanip_tamp.planner"):
+        plan = solve(inputs, strategy="task-graph", cost="distance", seed=0, time_limit_s=120.0, walking="pattern")
+    assert plan.status == "solved" and plan.walking is None
+    assert True in asked
+    assert all(getattr(s, "walking", None) is None for s in plan.steps)
+    assert "ran out validating its walking patterns" in caplog.text
+    assert real(plan, inputs.scene) is None
