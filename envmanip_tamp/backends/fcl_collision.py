@@ -149,6 +149,7 @@ class FclCollisionWorld:
         self._solid_manager = fcl.DynamicAABBTreeCollisionManager()
         self._solid_manager.registerObjects([o for objs in self._solid.values() for o in objs])
         self._solid_manager.setup()
+        self._build_solid_boxes()
         length, width = scene.robot.footprint
         footprint = Box((length, width, PRISM_HEIGHT))
         self._robot_probe = fcl.CollisionObject(_prism_geometry(footprint, self.tolerance))
@@ -162,6 +163,45 @@ class FclCollisionWorld:
             self._build_robot(robot)
 
     # --- construction ----------------------------------------------------------------------
+
+    def _build_solid_boxes(self) -> None:
+        """The table of the 3-D layer's parts (one row each, every object's in order) that the
+        robot's links are screened against: the parts' objects and names, their shapes' half
+        extents (a box's; a cylinder's radius, radius and half height), their world boxes
+        (`_box_solid`), and whether each is present (`remove_object`)."""
+        shapes = {f.name: [f.primitive().shape] for f in self.scene.fixed}
+        shapes |= {obj.name: [p.shape for p in obj.type.parts] for obj in self.scene.movable}
+        self._solid_rows: dict[str, np.ndarray] = {}
+        objects, names, half, cylinder = [], [], [], []
+        for name, parts in self._solid.items():
+            self._solid_rows[name] = np.arange(len(objects), len(objects) + len(parts))
+            for obj, shape in zip(parts, shapes[name], strict=True):
+                objects.append(obj)
+                names.append(name)
+                is_box = isinstance(shape, Box)
+                half.append(np.asarray(shape.size, dtype=float) / 2.0 if is_box
+                            else np.array([shape.radius, shape.radius, shape.height / 2.0]))
+                cylinder.append(not is_box)
+        self._solid_objects, self._solid_names = objects, np.array(names, dtype=object)
+        self._solid_half, self._solid_cylinder = np.array(half), np.array(cylinder, dtype=bool)
+        self._solid_lo, self._solid_hi = np.empty((len(objects), 3)), np.empty((len(objects), 3))
+        self._solid_present = np.ones(len(objects), dtype=bool)
+        for name in self._solid:
+            self._box_solid(name)
+
+    def _box_solid(self, name: str) -> None:
+        """Refresh the world boxes (m) of object ``name``'s parts in the table from their FCL
+        transforms."""
+        for row in self._solid_rows[name]:
+            transform = self._solid_objects[row].getTransform()
+            rotation, centre = np.asarray(transform.getRotation()), np.asarray(transform.getTranslation())
+            half = self._solid_half[row]
+            if self._solid_cylinder[row]:
+                axis = np.abs(rotation[:, 2])
+                reach = axis * half[2] + half[0] * np.sqrt(np.clip(1.0 - axis * axis, 0.0, None))
+            else:
+                reach = np.abs(rotation) @ half
+            self._solid_lo[row], self._solid_hi[row] = centre - reach, centre + reach
 
     def _register(self, name: str, geometry: fcl.CollisionGeometry,
                   transform: fcl.Transform | None = None) -> fcl.CollisionObject:
@@ -205,21 +245,19 @@ class FclCollisionWorld:
         self._radius = np.array([p.size[0] if p.kind != "box" else 0.0 for p in parts])
         self._half_length = np.array([p.size[1] / 2 if p.kind == "cylinder" else 0.0 for p in parts])
         self._is_cylinder, self._is_sphere = kind == "cylinder", kind == "sphere"
-        self._part_links = {}
-        self._robot_parts = []
-        for part in parts:
-            geometry = _link_geometry(part, self.tolerance)
-            self._part_links[id(geometry)] = part.link
-            self._robot_parts.append(fcl.CollisionObject(geometry))
+        half = np.where(self._is_cylinder[:, None],
+                        np.column_stack([self._radius, self._radius, self._half_length]),
+                        np.where(self._is_sphere[:, None], np.repeat(self._radius[:, None], 3, axis=1),
+                                 self._box_half))
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+        self._corner_offsets = signs[:, None, :] * half[None, :, :]  # (8, N, 3), in each part's frame
+        self._robot_parts = [fcl.CollisionObject(_link_geometry(part, self.tolerance)) for part in parts]
         self._robot_parts_exact = [fcl.CollisionObject(_link_geometry(part)) for part in parts]
         # self collision: each of two links penetrating by more than ``tolerance`` in all is
         # shrunk by half of it; the pairs tested are made at the first query (`_self_rows`)
         self._robot_parts_half = [fcl.CollisionObject(_link_geometry(part, self.tolerance / 2.0))
                                   for part in parts]
         self._self_pairs: tuple[np.ndarray, np.ndarray] | None = None
-        self._robot_manager = fcl.DynamicAABBTreeCollisionManager()
-        self._robot_manager.registerObjects(self._robot_parts)
-        self._robot_manager.setup()
 
     # --- the movable objects ----------------------------------------------------------------
 
@@ -230,6 +268,8 @@ class FclCollisionWorld:
     def _place_solid(self, name: str, rotation: np.ndarray, translation: np.ndarray) -> None:
         for obj, (r, t) in zip(self._solid[name], self._parts[name]):
             obj.setTransform(fcl.Transform(rotation @ r, rotation @ t + translation))
+        if hasattr(self, "_solid_rows"):  # built once every object is placed
+            self._box_solid(name)
 
     def set_object_pose(self, name: str, pose: Pose2D) -> None:
         """Stand the movable object ``name`` on the floor at ``pose`` (m, rad), in both layers."""
@@ -265,6 +305,7 @@ class FclCollisionWorld:
         if name in self._absent:
             return
         self._absent.add(name)
+        self._solid_present[self._solid_rows[name]] = False
         self._flat_manager.unregisterObject(self._flat[name])
         for obj in self._solid[name]:
             self._solid_manager.unregisterObject(obj)
@@ -274,6 +315,7 @@ class FclCollisionWorld:
         if name not in self._absent:
             return
         self._absent.discard(name)
+        self._solid_present[self._solid_rows[name]] = True
         self._flat_manager.registerObject(self._flat[name])
         self._flat_manager.setup()
         self._solid_manager.registerObjects(self._solid[name])
@@ -441,30 +483,32 @@ class FclCollisionWorld:
         if FLOOR not in ignore:
             low = np.flatnonzero(self._lowest_z(rotation, translation) < -FLOOR_PENETRATION)
             pairs.update((self._link_parts[i].link, FLOOR) for i in low)
-        # one box around every link first: a robot clear of the scene (most postures) costs one query
+        # the parts' boxes against the scene parts' (one box around every link first: a robot
+        # clear of the scene, most postures, costs a few array operations), then FCL on the
+        # pairs whose boxes meet
         if corners is None:
             corners = self._part_corners(rotation, translation)
-        corners = corners.reshape(-1, 3)
-        lo, hi = corners.min(axis=0), corners.max(axis=0)
-        box = fcl.CollisionObject(fcl.Box(*np.maximum(hi - lo, _MIN_SIZE)), fcl.Transform((lo + hi) / 2.0))
-        if not self._hits(self._solid_manager, box, ignore, first=True):
+        lo, hi = corners.min(axis=1), corners.max(axis=1)
+        near = self._solid_present & np.all(self._solid_lo <= hi.max(axis=0), axis=1) \
+            & np.all(self._solid_hi >= lo.min(axis=0), axis=1)
+        if ignore:
+            near &= ~np.isin(self._solid_names, list(ignore))
+        rows = np.flatnonzero(near)
+        if not len(rows):
             return sorted(pairs)
-        for obj, r, t in zip(self._robot_parts, rotation, translation):
-            obj.setTransform(fcl.Transform(r, t))
-        self._robot_manager.update()
-        names, links, request = self._names, self._part_links, self._collide_request
-
-        def callback(o1: fcl.CollisionObject, o2: fcl.CollisionObject, _: object) -> bool:
-            result = fcl.CollisionResult()
-            if fcl.collide(o1, o2, request, result):
-                contact = result.contacts[0]
-                a, b = id(contact.o1), id(contact.o2)
-                name, link = (names.get(a), links.get(b)) if a in names else (names.get(b), links.get(a))
-                if name is not None and link is not None and name not in ignore:
-                    pairs.add((link, name))
-            return False
-
-        self._solid_manager.collide(self._robot_manager, None, callback)
+        meet = np.all(lo[:, None, :] <= self._solid_hi[rows][None, :, :], axis=2) \
+            & np.all(hi[:, None, :] >= self._solid_lo[rows][None, :, :], axis=2)
+        request, placed = self._collide_request, set()
+        for i, k in zip(*np.nonzero(meet), strict=True):
+            link, name = self._link_parts[i].link, self._solid_names[rows[k]]
+            if (link, name) in pairs:
+                continue
+            part = self._robot_parts[i]
+            if i not in placed:
+                part.setTransform(fcl.Transform(rotation[i], translation[i]))
+                placed.add(i)
+            if fcl.collide(part, self._solid_objects[rows[k]], request, fcl.CollisionResult()):
+                pairs.add((link, name))
         return sorted(pairs)
 
     def self_collision_pairs(self) -> list[tuple[str, str]]:
@@ -509,6 +553,7 @@ class FclCollisionWorld:
                 apart[key] = apart.get(key, True) and d >= self.tolerance
         rows = [pair for key, pairs in sorted(candidates.items()) if apart[key] for pair in pairs]
         self._self_pairs = (np.array([i for i, _ in rows], dtype=int), np.array([j for _, j in rows], dtype=int))
+        self._self_flat = self._self_pairs[0] * len(parts) + self._self_pairs[1]
         return self._self_pairs
 
     def robot_self_collisions(self, q: np.ndarray) -> list[tuple[str, str]]:
@@ -537,7 +582,11 @@ class FclCollisionWorld:
                          corners: np.ndarray) -> list[tuple[str, str]]:
         a, b = self._self_rows()
         lo, hi = corners.min(axis=1), corners.max(axis=1)
-        near = np.flatnonzero(np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1))
+        # every two parts' boxes at once (N x N), read at the pairs' flat indices
+        meet = (lo[:, None, 0] <= hi[None, :, 0]) & (lo[:, None, 1] <= hi[None, :, 1]) \
+            & (lo[:, None, 2] <= hi[None, :, 2])
+        meet &= meet.T
+        near = np.flatnonzero(meet.ravel()[self._self_flat])
         if not len(near):
             return []
         objects, request, pairs = self._robot_parts_half, self._collide_request, set()
@@ -564,12 +613,7 @@ class FclCollisionWorld:
         """The corners (N, 8, 3; m) of the bounding box of each robot primitive placed at world
         ``rotation`` (N, 3, 3), ``translation`` (N, 3) (a cylinder's or sphere's by its radius
         and half length)."""
-        half = self._box_half.copy()
-        cylinder = np.column_stack([self._radius, self._radius, self._half_length])
-        sphere = np.repeat(self._radius[:, None], 3, axis=1)
-        half = np.where(self._is_cylinder[:, None], cylinder, np.where(self._is_sphere[:, None], sphere, half))
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
-        return np.einsum("nij,knj->nki", rotation, signs[:, None, :] * half[None, :, :]) + translation[:, None, :]
+        return np.einsum("nij,knj->nki", rotation, self._corner_offsets) + translation[:, None, :]
 
     def robot_lowest_z(self, q: np.ndarray) -> float:
         """Height (m) of the robot's lowest point at configuration ``q`` (0 for soles on the floor)."""
