@@ -181,6 +181,56 @@ def test_a_wrist_sensor_rides_with_the_wrist_link(tmp_path):
     assert len(links["arm_left_7_link"].findall("collision")) > 1
 
 
+@needs_data
+def test_planning_copy_has_the_convex_hull_of_each_collision_mesh_inside_its_box(tmp_path):
+    from envmanip_tamp.backends.urdf_collision import read_urdf_collisions
+
+    path = planning_urdf(REFERENCE, TALOS_YAML, tmp_path)
+    hulls = robot_packages.read_hulls(path)
+    parts = read_urdf_collisions(path)
+    counts: dict[str, int] = {}
+    boxed = 0
+    for part in parts:  # a box made of a mesh has its hull, inside it (a primitive has none)
+        k = counts[part.link] = counts.get(part.link, -1) + 1
+        hull = hulls.get((part.link, k))
+        if hull is None:
+            continue
+        boxed += 1
+        assert part.kind == "box" and hull.shape[1] == 3 and len(hull) >= 4
+        assert np.all(np.abs(hull) <= np.asarray(part.size) / 2 + 1e-6)
+        assert np.any(np.isclose(np.abs(hull), np.asarray(part.size) / 2, atol=1e-5))  # touches its box
+    upstream = ET.parse(package_share("example-robot-data") / REFERENCE.split("example-robot-data/")[1]).getroot()
+    meshes = sum(1 for c in upstream.iter("collision") if c.find("geometry/mesh") is not None)
+    assert boxed == len(hulls) == meshes > 30
+
+
+@needs_data
+def test_self_collision_is_tested_on_the_hulls_a_flexed_hip_clears(talos, robot):
+    """At a hip pitch of -0.8 rad the bounding boxes of the pelvis and the thigh overlap by
+    centimetres, their meshes' convex hulls are apart: FCL's self-collision test, the
+    planner's and the validator's, finds nothing."""
+    import fcl
+
+    from envmanip_tamp.backends.fcl_collision import FclCollisionWorld
+    from envmanip_tamp.world.scene import load_scene
+    from tests.conftest import BUILTIN_TYPES
+
+    scene = load_scene(SCENE, movable_types=BUILTIN_TYPES, geometry_roots=(GEOMETRY.resolve(),))
+    world = FclCollisionWorld(scene, robot)
+    assert ("base_link", "leg_left_3_link") in world.self_collision_pairs()
+    q = robot.nominal_configuration((1.0, 1.0, 0.0))
+    q[7 + list(robot.joint_names).index("leg_left_3_joint")] = -0.8
+    rotation, translation = world._part_transforms(q)
+    boxes = [i for i, p in enumerate(world._link_parts) if p.link in ("base_link", "leg_left_3_link")]
+    a, b = (i for i in boxes)
+    for i in (a, b):
+        world._robot_parts_exact[i].setTransform(fcl.Transform(rotation[i], translation[i]))
+    overlap = fcl.collide(world._robot_parts_exact[a], world._robot_parts_exact[b], fcl.CollisionRequest(),
+                          fcl.CollisionResult())
+    assert overlap  # the boxes
+    assert ("base_link", "leg_left_3_link") not in world.robot_self_collisions(q)  # the hulls
+
+
 def test_stl_reader_reads_binary_and_ascii(tmp_path):
     ascii_stl = tmp_path / "a.stl"
     ascii_stl.write_text("solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"

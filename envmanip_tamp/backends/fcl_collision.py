@@ -12,6 +12,11 @@
   `envmanip_tamp.backends.urdf_collision`) placed by pinocchio's forward kinematics. The floor
   is not an obstacle; a robot link reaching below z = -`FLOOR_PENETRATION` collides with
   `FLOOR` instead, so feet standing on the floor are fine.
+- **Self collision** (`FclCollisionWorld.robot_self_collisions`): the link pairs not adjacent
+  and apart in the nominal posture (`FclCollisionWorld.self_collision_pairs`), screened by
+  their primitives' boxes; a box that a robot package's planning copy made of a mesh is
+  tested as that mesh's convex hull (`envmanip_tamp.world.robot_packages.hull_file`), as a
+  box bounding a curved link overlaps its neighbours where the link does not.
 
 A pair is in collision when it penetrates by more than ``tolerance`` (m): the probing shape
 (the robot's footprint or links, an object's footprint at a trial pose) is shrunk by
@@ -34,6 +39,7 @@ import pinocchio as pin
 from envmanip_tamp.backends import BOUNDS, FLOOR
 from envmanip_tamp.backends.urdf_collision import LinkGeometry, read_urdf_collisions
 from envmanip_tamp.errors import InputError
+from envmanip_tamp.world.robot_packages import read_hulls
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.shapes import Box, Pose2D, Primitive, Shape
 
@@ -75,6 +81,15 @@ def _link_geometry(part: LinkGeometry, shrink: float = 0.0) -> fcl.CollisionGeom
     if part.kind == "cylinder":
         return fcl.Cylinder(max(part.size[0] - shrink, _MIN_SIZE), max(part.size[1] - 2 * shrink, _MIN_SIZE))
     return fcl.Sphere(max(part.size[0] - shrink, _MIN_SIZE))
+
+
+def _convex_geometry(vertices: np.ndarray) -> fcl.CollisionGeometry:
+    """The FCL convex polyhedron of the convex hull of ``vertices`` (M, 3; m)."""
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(vertices)
+    faces = np.column_stack([np.full(len(hull.simplices), 3), hull.simplices]).ravel()
+    return fcl.Convex(np.ascontiguousarray(vertices, dtype=float), len(hull.simplices), faces)
 
 
 def _prism_geometry(shape: Shape, shrink: float = 0.0) -> fcl.CollisionGeometry:
@@ -254,9 +269,22 @@ class FclCollisionWorld:
         self._robot_parts = [fcl.CollisionObject(_link_geometry(part, self.tolerance)) for part in parts]
         self._robot_parts_exact = [fcl.CollisionObject(_link_geometry(part)) for part in parts]
         # self collision: each of two links penetrating by more than ``tolerance`` in all is
-        # shrunk by half of it; the pairs tested are made at the first query (`_self_rows`)
-        self._robot_parts_half = [fcl.CollisionObject(_link_geometry(part, self.tolerance / 2.0))
-                                  for part in parts]
+        # shrunk by half of it, or, for a mesh of the URDF's planning copy, its convex hull (the
+        # box bounds it: `envmanip_tamp.world.robot_packages.hull_file`); the pairs tested are
+        # made at the first query (`_self_rows`)
+        hulls = read_hulls(robot.description.urdf_path)
+        counts: dict[str, int] = {}
+        self._robot_parts_self, self._robot_parts_self_exact = [], []
+        for part in parts:
+            k = counts[part.link] = counts.get(part.link, -1) + 1
+            hull = hulls.get((part.link, k))
+            if hull is None:
+                self._robot_parts_self.append(fcl.CollisionObject(_link_geometry(part, self.tolerance / 2.0)))
+                self._robot_parts_self_exact.append(fcl.CollisionObject(_link_geometry(part)))
+            else:
+                convex = fcl.CollisionObject(_convex_geometry(hull))
+                self._robot_parts_self.append(convex)
+                self._robot_parts_self_exact.append(convex)
         self._self_pairs: tuple[np.ndarray, np.ndarray] | None = None
 
     # --- the movable objects ----------------------------------------------------------------
@@ -537,7 +565,8 @@ class FclCollisionWorld:
 
         adjacent = {frozenset((j, solid_parent(j))) for j in solid if solid_parent(j) is not None}
         rotation, translation = self._part_transforms(robot.nominal_configuration((0.0, 0.0, 0.0)))
-        for obj, r, t in zip(self._robot_parts_exact, rotation, translation, strict=True):
+        exact = self._robot_parts_self_exact
+        for obj, r, t in zip(exact, rotation, translation, strict=True):
             obj.setTransform(fcl.Transform(r, t))
         candidates: dict[tuple[str, str], list[tuple[int, int]]] = {}
         apart: dict[tuple[str, str], bool] = {}
@@ -548,8 +577,7 @@ class FclCollisionWorld:
                     continue
                 key = tuple(sorted((parts[i].link, parts[j].link)))
                 candidates.setdefault(key, []).append((i, j))
-                d = fcl.distance(self._robot_parts_exact[i], self._robot_parts_exact[j],
-                                 self._distance_request, fcl.DistanceResult())
+                d = fcl.distance(exact[i], exact[j], self._distance_request, fcl.DistanceResult())
                 apart[key] = apart.get(key, True) and d >= self.tolerance
         rows = [pair for key, pairs in sorted(candidates.items()) if apart[key] for pair in pairs]
         self._self_pairs = (np.array([i for i, _ in rows], dtype=int), np.array([j for _, j in rows], dtype=int))
@@ -589,7 +617,7 @@ class FclCollisionWorld:
         near = np.flatnonzero(meet.ravel()[self._self_flat])
         if not len(near):
             return []
-        objects, request, pairs = self._robot_parts_half, self._collide_request, set()
+        objects, request, pairs = self._robot_parts_self, self._collide_request, set()
         placed: set[int] = set()
         for k in near:
             i, j = int(a[k]), int(b[k])

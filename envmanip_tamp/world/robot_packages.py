@@ -12,7 +12,10 @@ The planner needs primitive collision geometry (box, cylinder, sphere:
 open. :func:`planning_urdf` therefore writes a **planning copy** of the URDF:
 
 - every ``<collision>`` mesh becomes the box bounding the mesh's vertices in the collision
-  element's frame (scaled as the element says); primitive collisions are kept;
+  element's frame (scaled as the element says); primitive collisions are kept. The vertices
+  of each mesh's convex hull, in its box's frame, go to a file beside the copy
+  (:func:`hull_file`; the URDF's bytes stay the same): self collision is tested on the hulls,
+  as bounding boxes of a pelvis and a thigh overlap by 4 cm where the meshes are 2.5 cm apart;
 - the collision boxes of a link attached by fixed joints (a wrist's force sensor, a gripper's
   fingers) move to the nearest link that a movable joint moves, so that self-collision
   checks see one rigid body where there is one: PyBullet would otherwise test the forearm
@@ -128,7 +131,7 @@ def planning_urdf(reference: str, description_file: Path, folder: Path | None = 
     package, _ = split_reference(reference)
     share, upstream = resolve_reference(reference, description_file)
     stat = upstream.stat()
-    text = _derived(upstream, share, package, stat.st_mtime_ns, stat.st_size)
+    text, hulls = _derived(upstream, share, package, stat.st_mtime_ns, stat.st_size)
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
     candidates = [folder] if folder is not None else [
         cache_root() / "robots", Path(tempfile.gettempdir()) / "envmanip-tamp-robots"]
@@ -138,6 +141,8 @@ def planning_urdf(reference: str, description_file: Path, folder: Path | None = 
         try:
             Path(place).mkdir(parents=True, exist_ok=True)
             _link(Path(place) / package, share)
+            if not hull_file(target).is_file():  # written first: a copy is never without its hulls
+                write_atomic(hull_file(target), _hull_bytes(hulls))
             if not target.is_file() or target.read_text(encoding="utf-8") != text:
                 write_atomic(target, text)
             return target
@@ -162,15 +167,54 @@ def _link(link: Path, target: Path) -> None:
         raise
 
 
+HULLS_SUFFIX = ".hulls.npz"
+"""Suffix of the file beside a planning copy holding its collision meshes' convex hulls."""
+
+
+def hull_file(urdf: Path) -> Path:
+    """The file of the convex hulls of a planning copy's collision meshes: ``<copy>.hulls.npz``,
+    one array (M, 3) of hull vertices (m, in the box's own frame) per mesh, named
+    ``LINK/K`` for the ``K``-th ``<collision>`` of ``LINK`` in the copy (`read_hulls`)."""
+    return Path(urdf).with_suffix(HULLS_SUFFIX)
+
+
+def read_hulls(urdf: Path) -> dict[tuple[str, int], np.ndarray]:
+    """The hulls of `hull_file` by (link, index of the collision in that link); {} for a URDF
+    without such a file (primitive collision geometry) or an unreadable one."""
+    try:
+        with np.load(hull_file(urdf), allow_pickle=False) as data:
+            out = {}
+            for key in data.files:
+                link, _, index = key.rpartition("/")
+                out[(link, int(index))] = np.asarray(data[key], dtype=float)
+            return out
+    except (OSError, ValueError, KeyError):
+        return {}
+
+
+def _hull_bytes(hulls: dict[str, np.ndarray]) -> bytes:
+    import io
+
+    buffer = io.BytesIO()
+    np.savez(buffer, **hulls)
+    return buffer.getvalue()
+
+
 @functools.lru_cache(maxsize=8)
-def _derived(upstream: Path, share: Path, package: str, mtime_ns: int, size: int) -> str:
-    """`derive_urdf`, once per process for each version (modification time, size) of a file."""
-    return derive_urdf(upstream, share, package)
+def _derived(upstream: Path, share: Path, package: str, mtime_ns: int,
+             size: int) -> tuple[str, dict[str, np.ndarray]]:
+    """`derive_planning_copy`, once per process for each version (modification time, size) of a file."""
+    return derive_planning_copy(upstream, share, package)
 
 
 def derive_urdf(upstream: Path, share: Path, package: str) -> str:
     """The text of the planning copy of the URDF at ``upstream``, a file of package
     ``package`` whose share folder is ``share``."""
+    return derive_planning_copy(upstream, share, package)[0]
+
+
+def derive_planning_copy(upstream: Path, share: Path, package: str) -> tuple[str, dict[str, np.ndarray]]:
+    """`derive_urdf`'s text and the convex hulls of its collision meshes (`hull_file`)."""
     try:
         root = ET.parse(upstream).getroot()
     except (ET.ParseError, OSError) as exc:
@@ -178,10 +222,18 @@ def derive_urdf(upstream: Path, share: Path, package: str) -> str:
     for tag in _DROPPED:
         for element in root.findall(tag):
             root.remove(element)
+    points: dict[int, np.ndarray] = {}  # id(<collision>) -> its mesh's vertices in the box's frame
     for link in root.findall("link"):
         for collision in link.findall("collision"):
-            _box_collision(collision, share, package, upstream)
+            found = _box_collision(collision, share, package, upstream)
+            if found is not None:
+                points[id(collision)] = found
     _merge_fixed_collisions(root)
+    hulls = {}
+    for link in root.findall("link"):
+        for k, collision in enumerate(link.findall("collision")):
+            if id(collision) in points:
+                hulls[f"{link.get('name', '')}/{k}"] = _hull_vertices(points[id(collision)])
     _order_joints(root)
     for mesh in root.iter("mesh"):
         filename = mesh.get("filename", "")
@@ -191,15 +243,23 @@ def derive_urdf(upstream: Path, share: Path, package: str) -> str:
     comment = (f"<!-- Planning copy of {package}/{Path(upstream).relative_to(share).as_posix()} "
                f"(envmanip_tamp.world.robot_packages, version {DERIVATION_VERSION}): "
                "collision meshes replaced by their bounding boxes. -->\n")
-    return '<?xml version="1.0"?>\n' + comment + ET.tostring(root, encoding="unicode") + "\n"
+    return '<?xml version="1.0"?>\n' + comment + ET.tostring(root, encoding="unicode") + "\n", hulls
 
 
-def _box_collision(collision: ET.Element, share: Path, package: str, upstream: Path) -> None:
-    """Replace a ``<collision>``'s mesh by the box bounding it, in place."""
+def _hull_vertices(points: np.ndarray) -> np.ndarray:
+    """The vertices of the convex hull of ``points`` (N, 3)."""
+    from scipy.spatial import ConvexHull
+
+    return np.ascontiguousarray(points[ConvexHull(points).vertices])
+
+
+def _box_collision(collision: ET.Element, share: Path, package: str, upstream: Path) -> np.ndarray | None:
+    """Replace a ``<collision>``'s mesh by the box bounding it, in place; the mesh's vertices
+    (N, 3) in the box's frame, or None if the element holds no mesh."""
     geometry = collision.find("geometry")
     mesh = None if geometry is None else geometry.find("mesh")
     if mesh is None:
-        return
+        return None
     filename = mesh.get("filename", "")
     prefix = f"{SCHEME}{package}/"
     if not filename.startswith(prefix):
@@ -221,6 +281,7 @@ def _box_collision(collision: ET.Element, share: Path, package: str, upstream: P
     origin.set("xyz", " ".join(f"{v:.6g}" for v in xyz + _rpy_matrix(*rpy) @ centre))
     geometry.remove(mesh)  # type: ignore[union-attr]
     ET.SubElement(geometry, "box", {"size": " ".join(f"{v:.6g}" for v in size)})  # type: ignore[arg-type]
+    return points - centre
 
 
 def _merge_fixed_collisions(root: ET.Element) -> None:
