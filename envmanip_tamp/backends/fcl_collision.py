@@ -586,7 +586,8 @@ class FclCollisionWorld:
 
     def robot_self_collisions(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Sorted link pairs of `self_collision_pairs` penetrating by more than ``tolerance``
-        at configuration ``q`` (pinocchio layout)."""
+        at configuration ``q`` (pinocchio layout); a pair tested on a mesh's convex hull
+        collides as soon as it touches (the hull is not shrunk)."""
         rotation, translation = self._part_transforms(q)
         return self._self_collisions(rotation, translation, self._part_corners(rotation, translation))
 

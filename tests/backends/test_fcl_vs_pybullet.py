@@ -161,17 +161,23 @@ def random_configuration(rng: np.random.Generator, scene: Scene, robot) -> tuple
     return base, joints
 
 
+def posed(bullet: PyBulletWorld, rng: np.random.Generator, scene: Scene, robot, count: int):
+    """``count`` random configurations (`random_configuration`) as (base, joints, pinocchio
+    configuration), the PyBullet robot posed at each in turn."""
+    for _ in range(count):
+        base, joints = random_configuration(rng, scene, robot)
+        bullet.set_robot_base(base)
+        bullet.set_robot_joints(joints)
+        yield base, joints, robot.configuration(base.as_tuple(), joints)
+
+
 def test_robot_collisions_agree_in_3d(worlds, clutter_scene, pin_robot):
     fcl_world, bullet = worlds
     rng = np.random.default_rng(SEED + 2)
     names = [f.name for f in clutter_scene.fixed] + [m.name for m in clutter_scene.movable]
     tally = Tally()
     with bullet.saved():
-        for _ in range(400):
-            base, joints = random_configuration(rng, clutter_scene, pin_robot)
-            q = pin_robot.configuration(base.as_tuple(), joints)
-            bullet.set_robot_base(base)
-            bullet.set_robot_joints(joints)
+        for base, joints, q in posed(bullet, rng, clutter_scene, pin_robot, 400):
             distances = {name: fcl_world.robot_object_distance(q, name) for name in names}
             distances[FLOOR] = fcl_world.robot_lowest_z(q) + FLOOR_PENETRATION
             answers = {"fcl": set(fcl_world.robot_collisions(q)),
@@ -194,11 +200,7 @@ def test_self_collisions_agree_and_both_find_deep_crossings(worlds, clutter_scen
     checked = deep = excluded = 0
     disagreements = []
     with bullet.saved():
-        for _ in range(300):
-            base, joints = random_configuration(rng, clutter_scene, pin_robot)
-            q = pin_robot.configuration(base.as_tuple(), joints)
-            bullet.set_robot_base(base)
-            bullet.set_robot_joints(joints)
+        for _, _, q in posed(bullet, rng, clutter_scene, pin_robot, 300):
             found = set(fcl_world.robot_self_collisions(q))
             reported = {tuple(sorted((c.link_a, c.link_b))) for c in bullet.self_collisions()}
             for pair in fcl_world.self_collision_pairs():
