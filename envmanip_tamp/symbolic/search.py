@@ -167,6 +167,10 @@ def _astar(task: SearchTask, cost: Callable[[Any], CostVector], heuristic: Heuri
         f, _, _, g, key, state, evaluated = heapq.heappop(heap)
         if g > best[key]:
             continue  # a stale entry: reached more cheaply since
+        if deadline is not None and time.perf_counter() >= deadline:
+            # every node: a heuristic value of a large problem takes milliseconds (64 of them
+            # between checks ran a 5 s limit 0.7 s over)
+            return None, expanded, "limit"
         if not evaluated:
             hv = values[key] = h(state)
             if hv is None:
@@ -179,8 +183,6 @@ def _astar(task: SearchTask, cost: Callable[[Any], CostVector], heuristic: Heuri
         if task.goal_reached(state):
             return _Found(_steps_to(parent, key), g), expanded, "solved"
         if expanded >= budget:
-            return None, expanded, "limit"
-        if deadline is not None and expanded % 64 == 0 and time.perf_counter() >= deadline:
             return None, expanded, "limit"
         expanded += 1
         _queue_successors(task, cost, state, key, f, g, banned_first if key == start_key else frozenset(),
