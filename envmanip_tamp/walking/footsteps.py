@@ -44,6 +44,7 @@ from envmanip_tamp.walking.steps import (
     sole_pose,
     stance_feet,
     step_violation,
+    swing_clear,
     swing_footprint,
     wrap,
 )
@@ -175,7 +176,8 @@ def _follow(dense: np.ndarray, params: WalkingParameters, collides: Collides, st
             return steps
         support = feet.of(other(swing))
         if index[other(swing)] == last and same_pose(support, stance.of(other(swing))) \
-                and step_violation(support, stance.of(swing), swing, params) is None:
+                and step_violation(support, stance.of(swing), swing, params) is None \
+                and swing_clear(feet.of(swing), stance.of(swing), support, params):
             steps.append((swing, stance.of(swing)))  # join the other foot on the stance
             return steps
         placed = _next_step(dense, params, collides, feet, index, swing)
@@ -207,6 +209,7 @@ def _next_step(dense: np.ndarray, params: WalkingParameters, collides: Collides,
     for j in range(top, lowest - 1, -1):
         for pose in _repairs(dense, j, swing, support, params):
             if step_violation(support, pose, swing, params) is None \
+                    and swing_clear(feet.of(swing), pose, support, params) \
                     and not collides(sole_footprint(pose, params)) \
                     and not collides(swing_footprint(feet.of(swing), pose, params)):
                 return j, pose

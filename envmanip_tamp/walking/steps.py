@@ -147,6 +147,36 @@ def swing_footprint(lift: Pose2D, land: Pose2D, params: WalkingParameters) -> Fo
     return Footprint(tuple(hull.mean(axis=0)), hull)
 
 
+SWING_CLEARANCE = 0.002
+"""Least gap (m) between a swinging sole plate, anywhere on its way, and the support foot's:
+the whole-body motion's 1 mm collision tolerance and its IK's 1 mm sole tolerance."""
+
+SWING_SAMPLES = 8
+"""Poses of a swing tested against the support foot (`swing_clear`), ends excluded."""
+
+
+def swing_clear(lift: Pose2D, land: Pose2D, support: Pose2D, params: WalkingParameters) -> bool:
+    """Whether the sole plate swinging from ``lift`` to ``land`` (the straight line in x, y and
+    heading that the whole-body motion follows) keeps `SWING_CLEARANCE` from the support foot's
+    plate at ``support``. Landing clear of it is not enough: a step turned 0.5 rad out from
+    behind the support foot swings the plate's inner corner through the other one's, a
+    centimetre off the floor (``paper_lab``, the ankles in collision)."""
+    # plates whose centres stay a diagonal (plus the clearance) apart cannot come closer
+    a = np.array([lift.x - support.x, lift.y - support.y])
+    d = np.array([land.x - lift.x, land.y - lift.y])
+    u = float(np.clip(-(a @ d) / (d @ d), 0.0, 1.0)) if d @ d > 1e-18 else 0.0
+    if float(np.hypot(*(a + u * d))) >= math.hypot(*params.foot_size) + SWING_CLEARANCE:
+        return True
+    turn = wrap(land.yaw - lift.yaw)
+    plate = sole_footprint(support, params)
+    for k in range(1, SWING_SAMPLES + 1):
+        u = k / (SWING_SAMPLES + 1)
+        pose = Pose2D(lift.x + u * (land.x - lift.x), lift.y + u * (land.y - lift.y), lift.yaw + u * turn)
+        if separation(plate, sole_footprint(pose, params)) < SWING_CLEARANCE:
+            return False
+    return True
+
+
 def relative_step(support: Pose2D, swing: Pose2D, swing_side: str) -> tuple[float, float, float]:
     """The swing pose in the support sole's frame, mirrored for a right swing foot.
 

@@ -13,7 +13,7 @@ paths). Its fields, all SI (m, rad, s)::
       double_support: 0.1         # s, both feet on the floor between two steps
       swing_height: 0.05          # m, sole clearance at the top of a swing
       com_height: 0.7607          # m, CoM above the floor in the walking posture
-      stepping_footprint: [0.46, 0.62]  # optional: the rectangle the legs keep in while walking
+      stepping_footprint: [0.46, 0.78]  # optional: the rectangle the robot keeps in while walking
 
 Step limits bound where the swing foot may land in the frame of the support foot (the sole
 centre's floor pose): ``forward`` / ``backward`` along it, ``outward`` beyond and ``inward``
@@ -22,9 +22,9 @@ short of the nominal ``foot_separation`` across it, and its yaw turned away from
 :func:`envmanip_tamp.walking.steps.step_violation` read them.
 
 ``stepping_footprint`` (length along the heading, width across, m; centred on the base pose,
-optional) bounds the legs through the walking motion, stepping in place, sideways or back:
-a bent knee of a swinging leg reaches ahead of the feet, beyond the walking ``footprint`` of the
-base paths. With walking patterns (``--walking pattern``) the planner plans with the larger of
+optional) bounds the robot through the walking motion, stepping in place, sideways or back:
+a bent knee of a swinging leg reaches ahead of the feet, and arms swaying with the CoM reach
+to the sides, beyond the walking ``footprint`` of the base paths. With walking patterns (``--walking pattern``) the planner plans with the larger of
 the two, so that every stance leaves the robot room to step (without it: the ``footprint``).
 
 ``sole`` must fit in every foot's ``size`` (the physical plate, which footstep collision

@@ -87,9 +87,13 @@ walking:
   # centerOfMass of hrp2.urdf at nominal_posture, base at base_height, is 0.76068 m
   # (recomputed by tests/walking/test_walking_parameters.py).
   com_height: 0.7607
-  # The legs' room to step (the footprint plans use with walking patterns): the bounding boxes of
-  # the leg links reach 0.215 m ahead of the base standing in the nominal posture (bent knees over
-  # the toes) and up to 0.22 m stepping sideways, back or turning, behind it at most 0.14 m and
-  # 0.29 m to a side (tests/walking/test_walking_parameters.py recomputes them); the 0.36 m
-  # footprint ends 0.18 m ahead. A released chair 0.21 m ahead touched a swinging shin.
-  stepping_footprint: [0.46, 0.62]
+  # The robot's room to walk (the footprint plans use with walking patterns): the bounding boxes
+  # of the leg links reach 0.215 m ahead of the base standing in the nominal posture (bent knees
+  # over the toes) and up to 0.22 m stepping sideways, back or turning, behind it at most 0.14 m;
+  # the 0.36 m footprint ends 0.18 m ahead (a released chair 0.21 m ahead touched a swinging
+  # shin). Across, the arms sway with the CoM over each support foot: the links' boxes reach
+  # 0.37-0.39 m to a side through the walking motions, past the 0.62 m footprint's 0.31 m (walks
+  # the lattice had laid along walls touched them with an arm or the chest: 8 of 12 plans of a
+  # generated corpus had no walking motion). tests/walking/test_walking_parameters.py
+  # recomputes these reaches.
+  stepping_footprint: [0.46, 0.78]

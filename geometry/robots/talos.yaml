@@ -87,5 +87,9 @@ walking:
   # of the leg links reach 0.225 m ahead of the base standing in the nominal posture and up to
   # 0.256 m stepping sideways, back or turning in place, behind it at most 0.175 m and 0.37 m
   # to a side (tests/walking/test_walking_parameters.py recomputes them); the 0.46 m footprint
-  # ends 0.23 m ahead. A released chair touched a shin in the first steps away from it.
+  # ends 0.23 m ahead. A released chair touched a shin in the first steps away from it. Across,
+  # the footprint's 1.12 m is kept although the spread arms sway 0.06-0.07 m past it walking
+  # (links up to 0.63 m to a side): 1.28 m leaves TALOS no plan with walking patterns in
+  # paper_lab_wide within half the time limit; the walking motions check the arms, and a walk
+  # that touches with them leaves the plan on its base paths.
   stepping_footprint: [0.52, 1.12]

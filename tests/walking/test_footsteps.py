@@ -16,7 +16,10 @@ from envmanip_tamp.walking.steps import (
     sole_footprint,
     sole_pose,
     stance_feet,
+    step_violation,
+    swing_clear,
 )
+from envmanip_tamp.world.footprint import separation
 from envmanip_tamp.world.shapes import Pose2D
 from tests.walking.floors import boxes, free
 
@@ -126,3 +129,31 @@ def test_planning_is_deterministic(params):
 def test_bad_path_is_a_bug_of_the_caller(params):
     with pytest.raises(ValueError):
         plan_footsteps(np.zeros((3, 2)), params, free)
+
+
+def test_a_swing_turned_through_the_support_foot_is_refused_though_it_lands_clear(params):
+    """paper_lab's ankles: the left foot lifted 0.1 m behind the right one and landing 0.2 m ahead, 0.6 rad
+    turned out beside it is a step within the limits whose plate clears the other at landing,
+    but on the way its inner corner crosses the right foot's plate."""
+    support = Pose2D(0.0, 0.0, 0.0)  # the right foot
+    lift = Pose2D(-0.1, 0.16, 0.0)
+    land = Pose2D(0.2, 0.18, 0.6)
+    assert step_violation(support, land, "left", params) is None
+    assert separation(sole_footprint(support, params), sole_footprint(land, params)) > 0.0
+    assert not swing_clear(lift, land, support, params)
+    assert swing_clear(lift, Pose2D(0.1, 0.16, 0.0), support, params)  # straight past it: clear
+
+
+@pytest.mark.parametrize("path", [STRAIGHT, TURN, SIDESTEP], ids=["straight", "turn", "sidestep"])
+def test_planned_swings_keep_clear_of_the_support_foot(params, path):
+    plan = planned(path, params)
+    feet = plan.start
+    for step in plan.footsteps:
+        support = feet.of("right" if step.side == "left" else "left")
+        lift = feet.of(step.side)
+        for k in range(1, 20):
+            u = k / 20
+            turn = math.remainder(step.pose.yaw - lift.yaw, math.tau)
+            pose = Pose2D(lift.x + u * (step.pose.x - lift.x), lift.y + u * (step.pose.y - lift.y), lift.yaw + u * turn)
+            assert separation(sole_footprint(support, params), sole_footprint(pose, params)) > 0.0
+        feet = feet.moved(step.side, step.pose)

@@ -19,7 +19,7 @@ from tests.walking.conftest import ROBOT_YAML
 
 def test_hrp2_walking_section_is_parsed(params):
     assert params.sole == (0.22, 0.14)
-    assert params.stepping_footprint == (0.46, 0.62)
+    assert params.stepping_footprint == (0.46, 0.78)
     assert params.foot_size == (0.24, 0.14)
     assert params.limits == StepLimits(forward=0.22, backward=0.10, outward=0.12, inward=0.02,
                                        turn_out=0.7, turn_in=0.1)
@@ -112,14 +112,16 @@ def test_bad_walking_values_are_rejected_naming_the_field(workspace, case):
     assert "\n" not in message and message.startswith(f"{path}:")
 
 
-@pytest.mark.parametrize(("robot_name", "leg_prefixes"), [("hrp2", ("RLEG", "LLEG")), ("talos", ("leg_",))])
+@pytest.mark.parametrize(("robot_name", "leg_prefixes", "whole_body"),
+                         [("hrp2", ("RLEG", "LLEG"), True), ("talos", ("leg_",), False)])
 def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_back_and_round(
-        robot_name, leg_prefixes):
+        robot_name, leg_prefixes, whole_body):
     """A robot's ``stepping_footprint`` is what its legs need: the leg links' bounding boxes, in
     the frame of the base between the two soles, stay inside it standing and through walking
     motions sideways, backwards and turning in place (walking forwards, the legs reach into the
     free way ahead), and stepping they leave the walking footprint ahead (the reason the field
-    exists; hrp2's knees already do standing)."""
+    exists; hrp2's knees already do standing). hrp2's holds every link (the arms swaying
+    across, past its walking footprint); talos's, its legs only (talos.yaml says why)."""
     import math
     import tempfile
     from pathlib import Path
@@ -148,8 +150,10 @@ def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_ba
     assert legs.sum() >= 6
     length, width = params.stepping_footprint
 
-    def reach(q: np.ndarray, x: float, y: float, yaw: float) -> tuple[float, float, float]:
-        corners = world._part_corners(*world._part_transforms(q))[legs].reshape(-1, 3)
+    everything = np.ones(len(legs), dtype=bool)
+
+    def reach(q: np.ndarray, x: float, y: float, yaw: float, links: np.ndarray = legs) -> tuple[float, float, float]:
+        corners = world._part_corners(*world._part_transforms(q))[links].reshape(-1, 3)
         c, s = math.cos(yaw), math.sin(yaw)
         ahead = (corners[:, 0] - x) * c + (corners[:, 1] - y) * s
         across = -(corners[:, 0] - x) * s + (corners[:, 1] - y) * c
@@ -159,7 +163,7 @@ def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_ba
     assert standing[0] <= length / 2
     if robot_name == "hrp2":
         assert description.footprint[0] / 2 < standing[0]  # the knees over the toes
-    farthest = 0.0
+    farthest = widest = 0.0
     for end in ((0.0, -0.5, 0.0), (0.0, 0.5, 0.0), (-0.3, 0.0, 0.0), (0.0, 0.0, 1.5708)):
         plan = plan_footsteps(np.array([(0.0, 0.0, 0.0), end]), params, free)
         motion = walking_motion(robot, plan, walking_pattern(plan.footsteps, plan.start, params), params)
@@ -172,4 +176,10 @@ def test_the_stepping_footprint_holds_the_legs_standing_and_stepping_sideways_ba
             ahead, behind, side = reach(motion.configuration(k), x, y, yaw)
             assert ahead <= length / 2 and behind <= length / 2 and side <= width / 2, (end, k)
             farthest = max(farthest, ahead)
+            if whole_body:
+                ahead, behind, side = reach(motion.configuration(k), x, y, yaw, everything)
+                assert ahead <= length / 2 and behind <= length / 2 and side <= width / 2, (end, k)
+                widest = max(widest, side)
     assert farthest > description.footprint[0] / 2
+    if whole_body:
+        assert widest > description.footprint[1] / 2  # the arms sway past the walking footprint

@@ -28,7 +28,7 @@ def test_with_walking_patterns_the_planner_plans_with_the_stepping_footprint():
     assert scene.robot.footprint == (0.36, 0.62)
     assert planning_scene(scene, NONE) is scene
     stepping = planning_scene(scene, PATTERN)
-    assert stepping.robot.footprint == scene.robot.walking.stepping_footprint == (0.46, 0.62)
+    assert stepping.robot.footprint == scene.robot.walking.stepping_footprint == (0.46, 0.78)
     assert stepping.fixed == scene.fixed and stepping.movable == scene.movable
 
 
