@@ -125,16 +125,17 @@ def solve(inputs: Inputs, *, strategy: str, cost: str, seed: int, time_limit_s: 
     totals = {"walk-distance": r.walk_distance, "workload": r.workload, "displacements": len(r.displaced)}
 
     def make(walked=None) -> Plan:
-        """The solved plan: base paths only, or with the walking patterns of ``walked``."""
+        """The solved plan: base paths only, or with the walking patterns of ``walked`` (its
+        planning time is set once it is validated)."""
         if walked is None:
-            steps, summary, extra, seconds = r.steps, None, {}, elapsed
+            steps, summary, extra = r.steps, None, {}
         else:
-            steps, summary, seconds = walked.steps, walked.summary, time.perf_counter() - started
+            steps, summary = walked.steps, walked.summary
             extra = {"footsteps": walked.footsteps, "execution_time_s": walked.execution_time_s}
         values = {**totals, "execution-time": extra.get("execution_time_s", 0.0)}
         return Plan(status="solved", displaced=r.displaced, steps=steps, walking=summary,
                     metrics=Metrics(cost=cost_criterion(cost).plan_cost(values), walk_distance=r.walk_distance,
-                                    workload=r.workload, planning_time_s=seconds, **counts(), **extra),
+                                    workload=r.workload, **counts(), **extra),  # planning time: below
                     **common)
 
     base = None if cost == "time" else make()

@@ -74,11 +74,6 @@ class PlanningContext:
                    np.random.default_rng(seed), domain=domain, check_plan=check_plan, walk_planner=walk_planner,
                    walking_mode=walking_mode)
 
-    def self_collisions(self, q: np.ndarray) -> list[str]:
-        """Pairs of robot links in collision with each other at configuration ``q`` (FCL,
-        `FclCollisionWorld.robot_self_collisions`), as ``link/link``."""
-        return [f"{a}/{b}" for a, b in self.collision.robot_self_collisions(q)]
-
     def posture_collisions(self, q: np.ndarray, handled: str | None = None) -> list[str]:
         """What a whole-body configuration collides with: scene objects (the handled object
         excepted: the hands touch it), else the robot itself (``link/link``;

@@ -174,12 +174,6 @@ class BodyChecks:
                                  f"{', '.join(hits)}")
         return None
 
-    def self_collisions(self, q: np.ndarray) -> str:
-        """The robot's self-collision pairs at configuration ``q`` ('' for none; FCL,
-        `FclCollisionWorld.robot_self_collisions`: the pairs PyBullet's test would make,
-        penetrating by more than the tolerance)."""
-        return ", ".join(f"{a}-{b}" for a, b in self.fcl.robot_self_collisions(q)[:3])
-
     def grasp_point(self, i: int, step: GraspStep, object_pose: Sequence[float]) -> Violation | None:
         """[``grasp_point``] at the end of the grasp every hand of some grasp of the object
         (standing at ``object_pose``) is on its grasp point."""
