@@ -28,8 +28,10 @@ Clearances and distances use the exact shapes. Names in answers are scene object
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 from collections.abc import Collection, Iterator, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import fcl
@@ -39,7 +41,7 @@ import pinocchio as pin
 from envmanip_tamp.backends import BOUNDS, FLOOR
 from envmanip_tamp.backends.urdf_collision import LinkGeometry, read_urdf_collisions
 from envmanip_tamp.errors import InputError
-from envmanip_tamp.world.robot_packages import read_hulls
+from envmanip_tamp.world.robot_packages import hull_file, read_hulls
 from envmanip_tamp.world.scene import Scene
 from envmanip_tamp.world.shapes import Box, Pose2D, Primitive, Shape
 
@@ -81,6 +83,22 @@ def _link_geometry(part: LinkGeometry, shrink: float = 0.0) -> fcl.CollisionGeom
     if part.kind == "cylinder":
         return fcl.Cylinder(max(part.size[0] - shrink, _MIN_SIZE), max(part.size[1] - 2 * shrink, _MIN_SIZE))
     return fcl.Sphere(max(part.size[0] - shrink, _MIN_SIZE))
+
+
+def _hull_geometries(urdf: Path) -> dict[tuple[str, int], fcl.CollisionGeometry]:
+    """The convex hulls of a planning copy's collision meshes (`read_hulls`) as FCL geometries,
+    made once per process for each version of the file (a TALOS world took 0.1 s to make them;
+    every world of a run, each validation's among them, shares them)."""
+    try:
+        version = Path(hull_file(urdf)).stat().st_mtime_ns
+    except OSError:
+        return {}
+    return _hull_geometries_of(Path(urdf), version)
+
+
+@functools.lru_cache(maxsize=8)
+def _hull_geometries_of(urdf: Path, version: int) -> dict[tuple[str, int], fcl.CollisionGeometry]:
+    return {key: _convex_geometry(vertices) for key, vertices in read_hulls(urdf).items()}
 
 
 def _convex_geometry(vertices: np.ndarray) -> fcl.CollisionGeometry:
@@ -141,6 +159,7 @@ class FclCollisionWorld:
         self._frames: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # movable object frames, 3-D
         self._movables = frozenset(obj.name for obj in scene.movable)
         self._absent: set[str] = set()
+        self._solid_rows: dict[str, np.ndarray] = {}  # object -> its rows of the parts' table
         self._carried = {obj.name: [fcl.CollisionObject(_shrunk_solid(p.shape, self.tolerance))
                                     for p in obj.type.parts] for obj in scene.movable}
         walls = self._walls()
@@ -186,10 +205,10 @@ class FclCollisionWorld:
         (`_box_solid`), and whether each is present (`remove_object`)."""
         shapes = {f.name: [f.primitive().shape] for f in self.scene.fixed}
         shapes |= {obj.name: [p.shape for p in obj.type.parts] for obj in self.scene.movable}
-        self._solid_rows: dict[str, np.ndarray] = {}
+        rows: dict[str, np.ndarray] = {}
         objects, names, half, cylinder = [], [], [], []
         for name, parts in self._solid.items():
-            self._solid_rows[name] = np.arange(len(objects), len(objects) + len(parts))
+            rows[name] = np.arange(len(objects), len(objects) + len(parts))
             for obj, shape in zip(parts, shapes[name], strict=True):
                 objects.append(obj)
                 names.append(name)
@@ -201,6 +220,7 @@ class FclCollisionWorld:
         self._solid_half, self._solid_cylinder = np.array(half), np.array(cylinder, dtype=bool)
         self._solid_lo, self._solid_hi = np.empty((len(objects), 3)), np.empty((len(objects), 3))
         self._solid_present = np.ones(len(objects), dtype=bool)
+        self._solid_rows = rows
         for name in self._solid:
             self._box_solid(name)
 
@@ -272,7 +292,7 @@ class FclCollisionWorld:
         # shrunk by half of it, or, for a mesh of the URDF's planning copy, its convex hull (the
         # box bounds it: `envmanip_tamp.world.robot_packages.hull_file`); the pairs tested are
         # made at the first query (`_self_rows`)
-        hulls = read_hulls(robot.description.urdf_path)
+        hulls = _hull_geometries(robot.description.urdf_path)
         counts: dict[str, int] = {}
         self._robot_parts_self, self._robot_parts_self_exact = [], []
         for part in parts:
@@ -282,7 +302,7 @@ class FclCollisionWorld:
                 self._robot_parts_self.append(fcl.CollisionObject(_link_geometry(part, self.tolerance / 2.0)))
                 self._robot_parts_self_exact.append(fcl.CollisionObject(_link_geometry(part)))
             else:
-                convex = fcl.CollisionObject(_convex_geometry(hull))
+                convex = fcl.CollisionObject(hull)
                 self._robot_parts_self.append(convex)
                 self._robot_parts_self_exact.append(convex)
         self._self_pairs: tuple[np.ndarray, np.ndarray] | None = None
@@ -296,7 +316,7 @@ class FclCollisionWorld:
     def _place_solid(self, name: str, rotation: np.ndarray, translation: np.ndarray) -> None:
         for obj, (r, t) in zip(self._solid[name], self._parts[name]):
             obj.setTransform(fcl.Transform(rotation @ r, rotation @ t + translation))
-        if hasattr(self, "_solid_rows"):  # built once every object is placed
+        if name in self._solid_rows:  # the table is made once every object stands (`_build_solid_boxes`)
             self._box_solid(name)
 
     def set_object_pose(self, name: str, pose: Pose2D) -> None:
@@ -622,15 +642,15 @@ class FclCollisionWorld:
         placed: set[int] = set()
         for k in near:
             i, j = int(a[k]), int(b[k])
-            link_i, link_j = self._link_parts[i].link, self._link_parts[j].link
-            if (link_i, link_j) in pairs:
+            link_i, link_j = sorted((self._link_parts[i].link, self._link_parts[j].link))
+            if (link_i, link_j) in pairs:  # found through another of the two links' primitives
                 continue
             for n in (i, j):
                 if n not in placed:
                     objects[n].setTransform(fcl.Transform(rotation[n], translation[n]))
                     placed.add(n)
             if fcl.collide(objects[i], objects[j], request, fcl.CollisionResult()):
-                pairs.add((link_i, link_j) if link_i < link_j else (link_j, link_i))
+                pairs.add((link_i, link_j))
         return sorted(pairs)
 
     def moved_posture(self, q: np.ndarray, source: Pose2D) -> MovedPosture:
